@@ -1,0 +1,300 @@
+"""RoboCup Rescue legacy binary maps (the 2006-era format the papers ran on), SPEC §8.
+
+A folder holds ``node.bin``, ``road.bin``, ``building.bin``, ``gisini.txt`` and optionally
+``blockades.lst``. Integers are int32 little-endian. Each ``.bin`` file has a 12-byte header,
+a record count, then records that each start with a size word. The size word is not
+consistent across files of the sample maps (node records count it, road records do not),
+so records are parsed by their structure and the file's total length must add up exactly.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+from rescue_des.city.model import City, Population
+from rescue_des.errors import MapFormatError
+
+HEADER_INTS = 3
+MM = 1e-3
+
+GISINI_KINDS = {
+    "FireStation",
+    "PoliceOffice",
+    "AmbulanceCenter",
+    "AmbulanceCentre",
+    "Refuge",
+    "Civilian",
+    "FireBrigade",
+    "PoliceForce",
+    "AmbulanceTeam",
+    "FirePoint",
+}
+
+
+class _IntReader:
+    """Walks an int32 buffer and reports the byte offset of anything that does not fit."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        try:
+            raw = path.read_bytes()
+        except FileNotFoundError:
+            raise MapFormatError("file not found", path=path) from None
+        except OSError as exc:
+            raise MapFormatError(f"cannot read file: {exc.strerror}", path=path) from None
+        if len(raw) % 4:
+            raise MapFormatError(f"size {len(raw)} bytes is not a multiple of 4 (int32 records expected)", path=path)
+        self.ints = np.frombuffer(raw, dtype="<i4")
+        self.pos = 0
+
+    def take(self, n: int, what: str) -> np.ndarray:
+        if n < 0:
+            raise MapFormatError(f"byte offset {4 * self.pos}: negative {what} count {n}", path=self.path)
+        if self.pos + n > len(self.ints):
+            raise MapFormatError(
+                f"byte offset {4 * self.pos}: truncated, expected {n} more int32 for {what} "
+                f"but the file ends at byte {4 * len(self.ints)}",
+                path=self.path,
+            )
+        out = self.ints[self.pos : self.pos + n]
+        self.pos += n
+        return out
+
+    def one(self, what: str) -> int:
+        return int(self.take(1, what)[0])
+
+    def count(self, min_record_ints: int) -> int:
+        """Read the record count and check that the file can hold that many records."""
+        self.take(HEADER_INTS, "header")
+        offset = 4 * self.pos
+        n = self.one("record count")
+        if n < 0:
+            raise MapFormatError(f"byte offset {offset}: negative record count {n}", path=self.path)
+        room = len(self.ints) - self.pos
+        if n * min_record_ints > room:
+            raise MapFormatError(
+                f"byte offset {offset}: record count {n} needs at least {4 * n * min_record_ints} bytes "
+                f"but only {4 * room} remain",
+                path=self.path,
+            )
+        return n
+
+    def done(self) -> None:
+        if self.pos != len(self.ints):
+            raise MapFormatError(
+                f"byte offset {4 * self.pos}: {4 * (len(self.ints) - self.pos)} bytes left after the "
+                f"last record (padded file or wrong record count)",
+                path=self.path,
+            )
+
+
+def read_nodes(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    r = _IntReader(path)
+    n = r.count(min_record_ints=1 + 4 + 1)
+    ids = np.empty(n, np.int64)
+    xy = np.empty((n, 2), np.float64)
+    for k in range(n):
+        r.one("record size")
+        ids[k], x, y, n_edges = (int(v) for v in r.take(4, "node"))
+        xy[k] = (x * MM, y * MM)
+        r.take(n_edges, "node edges")
+        r.take(6 * n_edges + 1, "node trailer")
+    r.done()
+    return ids, xy
+
+
+def read_roads(path: Path) -> dict[str, np.ndarray]:
+    r = _IntReader(path)
+    n = r.count(min_record_ints=17)
+    out = {k: np.empty(n, np.int64) for k in ("id", "head", "tail", "length", "width")}
+    for k in range(n):
+        r.one("record size")
+        rec = r.take(16, "road")
+        out["id"][k], out["head"][k], out["tail"][k], out["length"][k] = rec[:4]
+        out["width"][k] = rec[9]
+    r.done()
+    return out
+
+
+def read_buildings(path: Path) -> dict[str, object]:
+    r = _IntReader(path)
+    n = r.count(min_record_ints=1 + 8 + 1 + 3 + 2)
+    ids = np.empty(n, np.int64)
+    xy = np.empty((n, 2), np.float64)
+    floors = np.empty(n, np.int64)
+    code = np.empty(n, np.int64)
+    entrances: list[np.ndarray] = []
+    footprints: list[np.ndarray] = []
+    for k in range(n):
+        r.one("record size")
+        ids[k], x, y, floors[k] = (int(v) for v in r.take(4, "building"))
+        xy[k] = (x * MM, y * MM)
+        r.take(4, "building")
+        n_ent = r.one("entrance count")
+        entrances.append(r.take(n_ent, "entrances").astype(np.int64))
+        r.take(3, "building")
+        code[k] = r.one("building code")
+        n_apex = r.one("apex count")
+        footprints.append(r.take(2 * n_apex, "apexes").reshape(-1, 2).astype(np.float64) * MM)
+    r.done()
+    return {
+        "id": ids,
+        "xy": xy,
+        "floors": floors,
+        "code": code,
+        "entrances": entrances,
+        "footprints": footprints,
+    }
+
+
+def read_gisini(path: Path) -> list[tuple[int, str, int]]:
+    """(line number, kind, id) for every ``Kind=id`` line of a known kind."""
+    try:
+        text = path.read_text(encoding="latin-1")
+    except FileNotFoundError:
+        raise MapFormatError("file not found", path=path) from None
+    out = []
+    for lineno, line in enumerate(text.splitlines(), start=1):
+        line = line.strip()
+        if not line or line.startswith("#") or "=" not in line:
+            continue
+        kind, _, value = (s.strip() for s in line.partition("="))
+        if kind not in GISINI_KINDS:
+            continue
+        if not re.fullmatch(r"-?\d+", value):
+            raise MapFormatError(f"line {lineno}: {kind}= expects an integer id, got {value!r}", path=path)
+        out.append((lineno, kind, int(value)))
+    return out
+
+
+def read_blockades(path: Path, n_roads: int) -> np.ndarray:
+    """Block widths in mm, one per road, in the file's own order."""
+    vals = []
+    for lineno, line in enumerate(path.read_text(encoding="latin-1").splitlines(), start=1):
+        line = line.strip()
+        if not line:
+            continue
+        if not re.fullmatch(r"-?\d+", line):
+            raise MapFormatError(f"line {lineno}: expected an integer block width in mm, got {line!r}", path=path)
+        v = int(line)
+        if v < 0:
+            raise MapFormatError(f"line {lineno}: negative block width {v}", path=path)
+        vals.append(v)
+    if len(vals) != n_roads:
+        raise MapFormatError(f"has {len(vals)} block widths, expected one per road ({n_roads})", path=path)
+    return np.asarray(vals, dtype=np.int64)
+
+
+def blockades_order(head_x_mm: np.ndarray, tail_x_mm: np.ndarray) -> np.ndarray:
+    """The road order of ``blockades.lst``: by integer midpoint x, ties in ``road.bin`` order."""
+    mid = (head_x_mm + tail_x_mm) // 2
+    return np.argsort(mid, kind="stable")
+
+
+def load_legacy(folder: str | Path) -> City:
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise MapFormatError("legacy map folder not found", path=folder)
+    node_ids, node_xy = read_nodes(folder / "node.bin")
+    roads = read_roads(folder / "road.bin")
+    b = read_buildings(folder / "building.bin")
+
+    node_index = {int(i): k for k, i in enumerate(node_ids)}
+    building_index = {int(i): k for k, i in enumerate(b["id"])}
+
+    def node_of(raw: int, where: str, path: Path) -> int:
+        try:
+            return node_index[int(raw)]
+        except KeyError:
+            raise MapFormatError(f"{where}: node id {raw} is not in node.bin", path=path) from None
+
+    head = np.array([node_of(h, f"road {i}", folder / "road.bin") for i, h in zip(roads["id"], roads["head"], strict=True)])
+    tail = np.array([node_of(t, f"road {i}", folder / "road.bin") for i, t in zip(roads["id"], roads["tail"], strict=True)])
+    head = head.astype(np.int64).reshape(-1)
+    tail = tail.astype(np.int64).reshape(-1)
+
+    entrance = np.empty(len(b["id"]), np.int64)
+    for k, (bid, ents) in enumerate(zip(b["id"], b["entrances"], strict=True)):
+        if len(ents) == 0:
+            raise MapFormatError(f"building {bid} has no entrance node", path=folder / "building.bin")
+        entrance[k] = node_of(ents[0], f"building {bid} entrance", folder / "building.bin")
+    material = np.clip(b["code"], 0, 2)
+
+    groups: dict[str, list[int]] = {k: [] for k in GISINI_KINDS}
+    gis_path = folder / "gisini.txt"
+    for lineno, kind, ident in read_gisini(gis_path):
+        if kind in ("FireBrigade", "PoliceForce", "AmbulanceTeam"):
+            if ident in node_index:
+                groups[kind].append(node_index[ident])
+            elif ident in building_index:  # some legacy maps start agents inside buildings
+                groups[kind].append(int(entrance[building_index[ident]]))
+            else:
+                raise MapFormatError(
+                    f"line {lineno}: {kind}={ident} is not a node or building of the map", path=gis_path
+                )
+        else:
+            if ident not in building_index:
+                raise MapFormatError(f"line {lineno}: {kind}={ident} is not a building of the map", path=gis_path)
+            groups[kind].append(building_index[ident])
+
+    def arr(kind: str) -> np.ndarray:
+        return np.asarray(groups[kind], dtype=np.int64)
+
+    length = roads["length"].astype(np.float64) * MM
+    width = roads["width"].astype(np.float64) * MM
+    bad_len = np.flatnonzero(roads["length"] <= 0)
+    if len(bad_len):
+        # Fall back to the straight distance; some legacy tools wrote 0 for very short roads.
+        length[bad_len] = np.linalg.norm(node_xy[head[bad_len]] - node_xy[tail[bad_len]], axis=1)
+
+    block = None
+    blk_path = folder / "blockades.lst"
+    if blk_path.exists():
+        widths_mm = read_blockades(blk_path, len(head))
+        order = blockades_order(
+            (node_xy[head, 0] / MM).round().astype(np.int64), (node_xy[tail, 0] / MM).round().astype(np.int64)
+        )
+        per_road = np.empty(len(head), np.int64)
+        per_road[order] = widths_mm
+        too_wide = np.flatnonzero(per_road > roads["width"])
+        if len(too_wide):
+            k = int(too_wide[0])
+            raise MapFormatError(
+                f"{len(too_wide)} block widths exceed their road's width (first: road {roads['id'][k]}, "
+                f"block {per_road[k]} mm > width {roads['width'][k]} mm)",
+                path=blk_path,
+            )
+        block = per_road.astype(np.float64) * MM
+
+    centres = np.asarray(groups["AmbulanceCenter"] + groups["AmbulanceCentre"], dtype=np.int64)
+    return City(
+        name=folder.name,
+        node_xy=node_xy,
+        road_head=head,
+        road_tail=tail,
+        road_length=length,
+        road_width=width,
+        building_xy=b["xy"],
+        building_footprint=tuple(b["footprints"]),
+        building_floors=np.maximum(b["floors"], 1),
+        building_material=material,
+        building_entrance=entrance,
+        refuges=np.unique(arr("Refuge")),
+        fire_stations=arr("FireStation"),
+        police_offices=arr("PoliceOffice"),
+        ambulance_centres=centres,
+        population=Population(
+            civilians=arr("Civilian"),
+            fire_brigades=arr("FireBrigade"),
+            police_forces=arr("PoliceForce"),
+            ambulance_teams=arr("AmbulanceTeam"),
+            fire_points=arr("FirePoint"),
+        ),
+        initial_block_width=block,
+        node_ids=node_ids,
+        road_ids=roads["id"],
+        building_ids=b["id"],
+    )

@@ -1,0 +1,38 @@
+"""A city made ready to simulate: its paths, routing graph and police partitions, computed once."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rescue_des.city.model import City
+from rescue_des.city.partition import assigned_count, partition_paths, path_midpoints
+from rescue_des.city.paths import Paths, build_paths
+from rescue_des.city.routing import RoadGraph, road_graph
+
+
+@dataclass(frozen=True)
+class PreparedCity:
+    city: City
+    paths: Paths
+    graph: RoadGraph
+    path_mid: np.ndarray  # (P, 2) metres
+    path_partition: np.ndarray  # (P,) partition label of each path
+    police_partition: np.ndarray  # (n_police,) label of each police's territory, -1 for free police
+
+    @property
+    def n_partitions(self) -> int:
+        return int(self.path_partition.max()) + 1 if len(self.path_partition) else 0
+
+
+def prepare_city(city: City, free_police: int, seed: int) -> PreparedCity:
+    """Paths and partitions; the partition seed is the city's, so every run of a map shares them."""
+    paths = build_paths(city.n_nodes, city.road_head, city.road_tail)
+    mid = path_midpoints(paths, city.road_mid)
+    n_police = len(city.population.police_forces)
+    k = assigned_count(n_police, free_police)
+    labels = partition_paths(mid, k, np.random.default_rng(seed))
+    police = np.full(n_police, -1, np.int64)
+    police[:k] = np.arange(k)
+    return PreparedCity(city, paths, road_graph(city), mid, labels, police)

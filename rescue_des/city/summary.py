@@ -1,0 +1,46 @@
+"""The figures of ``rescue-des map info``: one dict with exactly the keys users script against."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rescue_des.city.prepared import PreparedCity
+
+INFO_KEYS = (
+    "nodes",
+    "roads",
+    "buildings",
+    "paths",
+    "refuges",
+    "civilians",
+    "fire_brigades",
+    "police_forces",
+    "ambulance_teams",
+    "fire_points",
+    "blocked_roads",
+    "building_area_m2",
+    "extent_m",
+)
+
+
+def map_info(prepared: PreparedCity, block_width: np.ndarray | None) -> dict:
+    """``blocked_roads`` counts roads carrying any blockade; ``building_area_m2`` is total floor area."""
+    city = prepared.city
+    pop = city.population
+    blocked = 0 if block_width is None else int(np.count_nonzero(block_width > 0))
+    w, h = city.extent()
+    return {
+        "nodes": city.n_nodes,
+        "roads": city.n_roads,
+        "buildings": city.n_buildings,
+        "paths": prepared.paths.n_paths,
+        "refuges": len(city.refuges),
+        "civilians": len(pop.civilians),
+        "fire_brigades": len(pop.fire_brigades),
+        "police_forces": len(pop.police_forces),
+        "ambulance_teams": len(pop.ambulance_teams),
+        "fire_points": len(pop.fire_points),
+        "blocked_roads": blocked,
+        "building_area_m2": round(float(city.building_total_area.sum()), 1),
+        "extent_m": [round(w, 1), round(h, 1)],
+    }

@@ -1,0 +1,32 @@
+"""Errors a user can act on: each names the file, the key or offset, and what was expected.
+
+The CLI turns any ``RescueDesError`` into one line on stderr and exit code 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+class RescueDesError(Exception):
+    """Base of every error caused by bad input rather than by a bug."""
+
+    def __init__(self, message: str, *, path: str | Path | None = None) -> None:
+        self.path = None if path is None else str(path)
+        super().__init__(f"{self.path}: {message}" if self.path else message)
+
+
+class ScenarioError(RescueDesError):
+    """A scenario file is missing, malformed, or has a key or value out of range."""
+
+
+class MapFormatError(RescueDesError):
+    """A map file is missing, truncated, padded, malformed, or refers to ids it lacks."""
+
+
+class CoefficientsError(RescueDesError):
+    """A coefficient store is unreadable or does not match the scenario's police."""
+
+
+class RecordingError(RescueDesError):
+    """A recording cannot be read or written."""

@@ -1,0 +1,253 @@
+"""Scenario files (TOML) validated into frozen pydantic models with a default for everything.
+
+The smallest scenario names only a map; every other section may be left out. Unknown keys
+are errors (a typo must not silently fall back to a default). Paths in ``[map]`` are relative
+to the scenario file. The embedded default is ``Scenario()`` itself: the generated Virtual
+City-like map with the papers' population; ``scenarios/virtual_city.toml`` spells it out.
+"""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from rescue_des.errors import ScenarioError
+
+DEFAULT_NAME = "virtual_city"
+
+NonNeg = Annotated[int, Field(ge=0)]
+Prob = Annotated[float, Field(ge=0.0, le=1.0)]
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class GenerateSection(_Section):
+    """Size of a generated city; used when ``format = "generated"``."""
+
+    buildings: Annotated[int, Field(ge=50, le=50_000)] = 1300
+    seed: NonNeg = 2006  # the city's own seed: the map stays the same across run seeds
+
+
+class MapSection(_Section):
+    format: Literal["generated", "legacy", "gml"] = "generated"
+    path: str | None = None  # folder of a legacy or GML map, relative to the scenario file
+    generate: GenerateSection = GenerateSection()
+    use_map_blockades: bool = True  # a legacy blockades.lst replaces generated blockades
+
+    @model_validator(mode="after")
+    def _path_needed(self) -> MapSection:
+        if self.format != "generated" and not self.path:
+            raise ValueError(f"map.path is required for format {self.format!r}")
+        return self
+
+
+class PopulationSection(_Section):
+    """Who starts where when the map has no population files of its own (generated maps)."""
+
+    civilians: NonNeg = 70
+    fire_brigades: NonNeg = 10
+    police_forces: NonNeg = 10
+    ambulance_teams: NonNeg = 8
+    refuges: NonNeg = 4
+    fire_points: NonNeg = 5
+
+
+class RunSection(_Section):
+    seed: NonNeg = 1
+    cycles: Annotated[int, Field(ge=1, le=100_000)] = 300
+    cycle_seconds: Annotated[float, Field(gt=0)] = 60.0
+    agents_start_cycle: NonNeg = 3  # RCRS kernel.agents.ignoreuntil
+
+
+class DisasterSection(_Section):
+    intensity: Annotated[float, Field(ge=0.0, le=3.0)] = 1.0  # 0 = no earthquake
+    random_ignition_rate: Annotated[float, Field(ge=0.0)] = 0.0  # expected new fires per cycle
+    passage_width: Annotated[float, Field(gt=0.0)] = 2.0  # metres an agent needs to pass
+    civilians_only_score: bool = False  # RCRS LegacyScoreFunction counts civilians alone
+
+
+class VoiceSection(_Section):
+    range_m: Annotated[float, Field(gt=0)] = 30.0
+    messages_per_cycle: NonNeg = 1
+    message_bytes: Annotated[int, Field(gt=0)] = 256
+    dropout: Prob = 0.1
+    delay_cycles: Annotated[float, Field(gt=0)] = 1.0
+
+
+class RadioSection(_Section):
+    budget_bytes: NonNeg = 4000
+    failure: Prob = 0.0
+    dropout: Prob = 0.0
+    delay_cycles: Annotated[float, Field(gt=0)] = 1.0
+
+
+class CommsSection(_Section):
+    voice: VoiceSection = VoiceSection()
+    radio: RadioSection = RadioSection()
+
+
+class PoliceSection(_Section):
+    coefficients: Literal["uniform", "expert", "belbic", "prl", "none"] = "uniform"
+    free_police: NonNeg = 2
+    clear_rate: Annotated[float, Field(gt=0)] = 10.0  # m² of blockade cleared per cycle
+    clear_distance: Annotated[float, Field(ge=0)] = 10.0  # metres from which a police can clear
+    policy: Literal["greedy", "epsilon_greedy"] = "greedy"
+    epsilon: Prob = 0.1
+    gamma: Annotated[float, Field(gt=0)] = 0.05  # PRL learning rate
+
+
+class RecordingSection(_Section):
+    rerun: bool = True
+    mcap: bool = True
+    directory: str = "recordings"
+
+
+ScriptAction = Literal["ignite", "aftershock", "block", "channel_down", "channel_up", "set"]
+
+
+class ScriptEntry(_Section):
+    """One timed action of a scripted scenario; give ``cycle`` or ``at`` (simulated seconds)."""
+
+    action: ScriptAction
+    cycle: NonNeg | None = None
+    at: Annotated[float, Field(ge=0)] | None = None
+    buildings: list[NonNeg] = []  # ignite: building indices
+    roads: list[NonNeg] = []  # block: road indices
+    width: Annotated[float, Field(ge=0)] | None = None  # block: block width (m); default the road width
+    intensity: Annotated[float, Field(ge=0, le=3)] | None = None  # aftershock
+    center: tuple[float, float] | None = None  # aftershock area centre (m); default the map centre
+    radius: Annotated[float, Field(gt=0)] | None = None  # aftershock area radius (m); default whole map
+    channel: Literal["voice", "radio"] | None = None
+    key: str | None = None  # set: dotted scenario key, e.g. "police.clear_rate"
+    value: float | int | bool | str | None = None
+
+    @model_validator(mode="after")
+    def _consistent(self) -> ScriptEntry:
+        if (self.cycle is None) == (self.at is None):
+            raise ValueError("give exactly one of 'cycle' or 'at'")
+        needs = {
+            "ignite": ("buildings",),
+            "block": ("roads",),
+            "aftershock": ("intensity",),
+            "channel_down": ("channel",),
+            "channel_up": ("channel",),
+            "set": ("key", "value"),
+        }[self.action]
+        for key in needs:
+            if getattr(self, key) in (None, []):
+                raise ValueError(f"action {self.action!r} needs {key!r}")
+        if self.action == "set" and self.key not in SETTABLE_KEYS:
+            raise ValueError(f"'set' key {self.key!r} is not settable; expected one of {sorted(SETTABLE_KEYS)}")
+        return self
+
+
+SETTABLE_KEYS = {
+    "police.clear_rate",
+    "police.clear_distance",
+    "police.epsilon",
+    "disaster.random_ignition_rate",
+    "disaster.passage_width",
+    "comms.voice.dropout",
+    "comms.radio.dropout",
+    "comms.radio.failure",
+    "comms.radio.budget_bytes",
+}
+
+
+class Scenario(_Section):
+    name: str = DEFAULT_NAME
+    description: str = ""
+    map: MapSection = MapSection()
+    population: PopulationSection = PopulationSection()
+    run: RunSection = RunSection()
+    disaster: DisasterSection = DisasterSection()
+    comms: CommsSection = CommsSection()
+    police: PoliceSection = PoliceSection()
+    recording: RecordingSection = RecordingSection()
+    script: list[ScriptEntry] = []
+    # where the file was; map paths resolve against it (not part of the schema)
+    base_dir: str = Field(default=".", exclude=True)
+
+    def map_path(self) -> Path | None:
+        if self.map.path is None:
+            return None
+        p = Path(self.map.path)
+        return p if p.is_absolute() else Path(self.base_dir) / p
+
+    def with_changes(self, **dotted: Any) -> Scenario:
+        """A copy with dotted keys replaced (``police__clear_rate=5`` or {"police.clear_rate": 5})."""
+        data = self.model_dump()
+        for key, value in dotted.items():
+            parts = key.replace("__", ".").split(".")
+            node = data
+            for part in parts[:-1]:
+                node = node[part]
+            node[parts[-1]] = value
+        data["base_dir"] = self.base_dir
+        return Scenario.model_validate(data)
+
+
+def default_scenario() -> Scenario:
+    return Scenario()
+
+
+def _format_location(loc: tuple) -> str:
+    out = ""
+    for part in loc:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out or "(top level)"
+
+
+def _one_line(exc: ValidationError) -> str:
+    err = exc.errors()[0]
+    loc = _format_location(tuple(p for p in err["loc"] if not str(p).startswith("function-after")))
+    msg = err["msg"]
+    if err["type"] == "extra_forbidden":
+        msg = "unknown key"
+    elif "input" in err and err["type"] != "missing" and not isinstance(err["input"], dict | list):
+        msg = f"{msg} (got {err['input']!r})"
+    more = f" (+{len(exc.errors()) - 1} more)" if len(exc.errors()) > 1 else ""
+    return f"key {loc}: {msg}{more}"
+
+
+def parse_scenario(data: dict[str, Any], *, source: str = "<scenario>", base_dir: str = ".") -> Scenario:
+    if "base_dir" in data:
+        raise ScenarioError("key base_dir: unknown key", path=source)
+    try:
+        return Scenario.model_validate({**data, "base_dir": base_dir})
+    except ValidationError as exc:
+        raise ScenarioError(_one_line(exc), path=source) from None
+
+
+def load_scenario(path: str | Path | None = None) -> Scenario:
+    """Read and validate a scenario file; ``None`` gives the embedded default."""
+    if path is None:
+        return default_scenario()
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ScenarioError("file not found", path=path) from None
+    except IsADirectoryError:
+        raise ScenarioError("is a folder, expected a scenario .toml file", path=path) from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"byte offset {exc.start}: not UTF-8 text", path=path) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"malformed TOML: {exc}", path=path) from None
+    if "name" not in data:
+        data["name"] = path.stem
+    return parse_scenario(data, source=str(path), base_dir=str(path.parent))
+
+
+def json_schema() -> str:
+    schema = Scenario.model_json_schema()
+    schema["properties"].pop("base_dir", None)
+    return json.dumps(schema, indent=2)

@@ -1,0 +1,141 @@
+"""Legacy binary maps: the Kobe sample's figures, a round trip that never skips, and every bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rescue_des.city.legacy import blockades_order, load_legacy
+from rescue_des.city.legacy_writer import write_legacy
+from rescue_des.city.paths import build_paths
+from rescue_des.errors import MapFormatError
+from tests.conftest import make_tiny_city
+
+
+def test_kobe_figures(kobe_dir):
+    city = load_legacy(kobe_dir)
+    assert (city.n_nodes, city.n_roads, city.n_buildings) == (765, 820, 740)
+    assert build_paths(city.n_nodes, city.road_head, city.road_tail).n_paths == 208
+    pop = city.population
+    counts = tuple(len(a) for a in (pop.civilians, pop.fire_brigades, pop.police_forces, pop.ambulance_teams))
+    assert counts == (79, 8, 7, 7)
+    assert len(city.refuges) == 5 and len(pop.fire_points) == 3
+    assert np.all(city.initial_block_width <= city.road_width)
+
+
+def test_kobe_blockades_in_road_bin_order_would_exceed_widths(kobe_dir):
+    """The reason for the sorted order: read naively, blocks are wider than their roads."""
+    raw = np.loadtxt(kobe_dir / "blockades.lst") / 1000.0
+    city = load_legacy(kobe_dir)
+    assert np.count_nonzero(raw > city.road_width + 1e-9) > 0
+    assert np.count_nonzero(city.initial_block_width > city.road_width + 1e-9) == 0
+
+
+def test_round_trip(tmp_path):
+    city = make_tiny_city()
+    write_legacy(city, tmp_path)
+    back = load_legacy(tmp_path)
+    assert np.allclose(back.node_xy, city.node_xy, atol=1e-3)
+    assert np.array_equal(back.road_head, city.road_head) and np.array_equal(back.road_tail, city.road_tail)
+    assert np.allclose(back.road_length, city.road_length, atol=1e-3)
+    assert np.allclose(back.road_width, city.road_width)
+    assert np.allclose(back.initial_block_width, city.initial_block_width)
+    assert np.array_equal(back.building_entrance, city.building_entrance)
+    assert np.array_equal(back.building_material, city.building_material)
+    assert np.allclose(back.building_ground_area, city.building_ground_area)
+    for a, b in zip(back.population.__dict__.values(), city.population.__dict__.values(), strict=True):
+        assert np.array_equal(np.sort(a), np.sort(b))
+    assert np.array_equal(back.refuges, city.refuges)
+
+
+def test_blockades_order_is_by_integer_midpoint_then_file_order():
+    order = blockades_order(np.array([10, 0, 5, 3]), np.array([0, 0, 5, 4]))
+    # midpoints 5, 0, 5, 3 → road 1, road 3, then roads 0 and 2 tied at 5 in file order
+    assert order.tolist() == [1, 3, 0, 2]
+
+
+@pytest.fixture
+def written(tmp_path):
+    write_legacy(make_tiny_city(), tmp_path)
+    return tmp_path
+
+
+def _error(folder) -> str:
+    with pytest.raises(MapFormatError) as info:
+        load_legacy(folder)
+    return str(info.value)
+
+
+def test_missing_file(written):
+    (written / "road.bin").unlink()
+    msg = _error(written)
+    assert "road.bin" in msg and "not found" in msg
+
+
+def test_truncated_bin(written):
+    data = (written / "building.bin").read_bytes()
+    (written / "building.bin").write_bytes(data[:-8])
+    msg = _error(written)
+    assert "building.bin" in msg and "byte offset" in msg and "truncated" in msg
+
+
+def test_padded_bin(written):
+    with open(written / "node.bin", "ab") as f:
+        f.write(b"\0" * 8)
+    msg = _error(written)
+    assert "node.bin" in msg and "left after the last record" in msg
+
+
+def test_odd_size_bin(written):
+    with open(written / "road.bin", "ab") as f:
+        f.write(b"\0")
+    assert "multiple of 4" in _error(written)
+
+
+def test_record_count_larger_than_file(written):
+    data = bytearray((written / "road.bin").read_bytes())
+    data[12:16] = np.int32(10_000).tobytes()
+    (written / "road.bin").write_bytes(bytes(data))
+    msg = _error(written)
+    assert "road.bin" in msg and "byte offset 12" in msg and "record count 10000" in msg
+
+
+def test_negative_count(written):
+    data = bytearray((written / "node.bin").read_bytes())
+    data[12:16] = np.int32(-3).tobytes()
+    (written / "node.bin").write_bytes(bytes(data))
+    assert "negative record count" in _error(written)
+
+
+def test_gisini_unknown_id(written):
+    with open(written / "gisini.txt", "a") as f:
+        f.write("Civilian=424242\n")
+    msg = _error(written)
+    assert "gisini.txt" in msg and "424242" in msg and "line" in msg
+
+
+def test_gisini_non_integer(written):
+    with open(written / "gisini.txt", "a") as f:
+        f.write("Refuge=abc\n")
+    assert "expects an integer" in _error(written)
+
+
+def test_road_refers_to_missing_node(written):
+    data = bytearray((written / "road.bin").read_bytes())
+    data[24:28] = np.int32(999_999).tobytes()  # head of the first road
+    (written / "road.bin").write_bytes(bytes(data))
+    msg = _error(written)
+    assert "road.bin" in msg and "999999" in msg
+
+
+def test_block_wider_than_road(written):
+    lines = (written / "blockades.lst").read_text().split()
+    lines[0] = "99999"
+    (written / "blockades.lst").write_text("\n".join(lines) + "\n")
+    msg = _error(written)
+    assert "blockades.lst" in msg and "exceed" in msg
+
+
+def test_blockades_wrong_count(written):
+    (written / "blockades.lst").write_text("0\n0\n")
+    assert "expected one per road" in _error(written)

@@ -1,0 +1,80 @@
+"""Scenario files: defaults, the shipped files, and one clear error per kind of bad input."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from pydantic import ValidationError
+
+from rescue_des.errors import ScenarioError
+from rescue_des.scenario import default_scenario, json_schema, load_scenario
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def write(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    return path
+
+
+def test_minimal_scenario_gets_defaults(tmp_path):
+    s = load_scenario(write(tmp_path, '[map]\nformat = "legacy"\npath = "maps/vc"\n'))
+    assert s.run.cycles == 300 and s.police.free_police == 2 and s.name == "s"
+    assert s.map_path() == tmp_path / "maps" / "vc"
+
+
+def test_shipped_default_equals_embedded_default():
+    shipped = load_scenario(REPO / "scenarios" / "virtual_city.toml")
+    assert shipped.model_dump() == default_scenario().model_dump()
+
+
+def test_every_shipped_scenario_validates():
+    files = sorted((REPO / "scenarios").glob("*.toml"))
+    assert files
+    for f in files:
+        load_scenario(f)
+
+
+def test_schema_is_json_and_lists_sections():
+    schema = json.loads(json_schema())
+    assert {"map", "population", "run", "disaster", "comms", "police", "recording", "script"} <= set(
+        schema["properties"]
+    )
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ('[map]\nformat = "legacy"\npaht = "x"\n', "key map.paht: unknown key"),
+        ('[run]\ncycles = "many"\n', "key run.cycles"),
+        ("[population]\ncivilians = -1\n", "key population.civilians"),
+        ("[comms.voice]\ndropout = 1.5\n", "key comms.voice.dropout"),
+        ('[map]\nformat = "gml"\n', "map.path is required"),
+        ('[map]\nformat = "shapefile"\n', "key map.format"),
+        ('[[script]]\naction = "ignite"\ncycle = 3\n', "needs 'buildings'"),
+        ('[[script]]\naction = "set"\ncycle = 3\nkey = "run.seed"\nvalue = 3\n', "not settable"),
+        ("[map\n", "malformed TOML"),
+        ('base_dir = "/"\n', "unknown key"),
+    ],
+)
+def test_bad_scenarios(tmp_path, text, expected):
+    path = write(tmp_path, text)
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    msg = str(info.value)
+    assert expected in msg and str(path) in msg and "\n" not in msg
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(ScenarioError, match="file not found"):
+        load_scenario(tmp_path / "nope.toml")
+
+
+def test_with_changes_revalidates():
+    s = default_scenario().with_changes(**{"police.clear_rate": 5.0})
+    assert s.police.clear_rate == 5.0
+    with pytest.raises(ValidationError):
+        default_scenario().with_changes(**{"police.clear_rate": -1.0})
