@@ -4,6 +4,6 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
-from rescue_des.scenario import Scenario, load_scenario  # noqa: E402
+from rescue_des.scenario import Scenario, load_scenario
 
 __all__ = ["Scenario", "__version__", "load_scenario"]

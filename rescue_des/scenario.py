@@ -87,6 +87,13 @@ class RadioSection(_Section):
     delay_cycles: Annotated[float, Field(gt=0)] = 1.0
 
 
+class PerceptionSection(_Section):
+    """What an agent sees from where it stands (SPEC §6)."""
+
+    range_m: Annotated[float, Field(gt=0)] = 30.0  # roads, buildings, people: RCRS line of sight
+    fire_range_m: Annotated[float, Field(ge=0)] = 200.0  # flames and smoke show over the rooftops
+
+
 class CommsSection(_Section):
     voice: VoiceSection = VoiceSection()
     radio: RadioSection = RadioSection()
@@ -95,7 +102,7 @@ class CommsSection(_Section):
 class PoliceSection(_Section):
     coefficients: Literal["uniform", "expert", "belbic", "prl", "none"] = "uniform"
     free_police: NonNeg = 2
-    clear_rate: Annotated[float, Field(gt=0)] = 10.0  # m² of blockade cleared per cycle
+    clear_rate: Annotated[float, Field(gt=0)] = 50.0  # m² of blockade cleared per cycle (calibrated, see README)
     clear_distance: Annotated[float, Field(ge=0)] = 10.0  # metres from which a police can clear
     policy: Literal["greedy", "epsilon_greedy"] = "greedy"
     epsilon: Prob = 0.1
@@ -167,6 +174,7 @@ class Scenario(_Section):
     population: PopulationSection = PopulationSection()
     run: RunSection = RunSection()
     disaster: DisasterSection = DisasterSection()
+    perception: PerceptionSection = PerceptionSection()
     comms: CommsSection = CommsSection()
     police: PoliceSection = PoliceSection()
     recording: RecordingSection = RecordingSection()

@@ -211,8 +211,12 @@ def load_legacy(folder: str | Path) -> City:
         except KeyError:
             raise MapFormatError(f"{where}: node id {raw} is not in node.bin", path=path) from None
 
-    head = np.array([node_of(h, f"road {i}", folder / "road.bin") for i, h in zip(roads["id"], roads["head"], strict=True)])
-    tail = np.array([node_of(t, f"road {i}", folder / "road.bin") for i, t in zip(roads["id"], roads["tail"], strict=True)])
+    head = np.array(
+        [node_of(h, f"road {i}", folder / "road.bin") for i, h in zip(roads["id"], roads["head"], strict=True)]
+    )
+    tail = np.array(
+        [node_of(t, f"road {i}", folder / "road.bin") for i, t in zip(roads["id"], roads["tail"], strict=True)]
+    )
     head = head.astype(np.int64).reshape(-1)
     tail = tail.astype(np.int64).reshape(-1)
 

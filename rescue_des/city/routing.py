@@ -1,13 +1,14 @@
 """Shortest routes on the road graph with scipy's csgraph (integer-indexed, ~8× faster than networkx).
 
 Each agent routes on its own belief: the caller passes the roads it believes blocked, and
-those edges are left out of the graph for that query. Parallel roads between the same two
-nodes keep the shortest open one.
+those edges are left out for that query. Parallel roads between the same two nodes: the
+shortest open one carries the route. The graph of a given blocked set can be kept
+(``matrix``) and reused for many queries while the belief does not change.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.sparse import csr_matrix
@@ -20,45 +21,99 @@ class RoadGraph:
     head: np.ndarray
     tail: np.ndarray
     length: np.ndarray
+    _pairs: dict[tuple[int, int], list[int]] = field(default_factory=dict, repr=False, compare=False)
+    _base: csr_matrix | None = field(default=None, repr=False, compare=False)
 
-    def _matrix(self, blocked: np.ndarray | None) -> tuple[csr_matrix, dict[tuple[int, int], int]]:
-        open_roads = np.arange(len(self.head)) if blocked is None else np.flatnonzero(~blocked)
-        # shortest road per unordered node pair: sort by length, keep the first of each pair
-        order = open_roads[np.argsort(self.length[open_roads], kind="stable")]
-        a = np.minimum(self.head[order], self.tail[order])
-        b = np.maximum(self.head[order], self.tail[order])
-        _, first = np.unique(a * self.n_nodes + b, return_index=True)
-        keep = order[first]
-        keep = keep[self.head[keep] != self.tail[keep]]
+    def __post_init__(self) -> None:
+        order = np.argsort(self.length, kind="stable")
+        for r in order:
+            a, b = int(self.head[r]), int(self.tail[r])
+            if a == b:
+                continue
+            self._pairs.setdefault((a, b), []).append(int(r))
+            self._pairs.setdefault((b, a), []).append(int(r))
+        base = self.matrix(None)
+        base.sort_indices()
+        # where each road's two entries sit in the matrix's data (for in-place masking)
+        pos = {}
+        for row in range(self.n_nodes):
+            for k in range(base.indptr[row], base.indptr[row + 1]):
+                pos[(row, int(base.indices[k]))] = k
+        object.__setattr__(self, "_base", base)
+        object.__setattr__(self, "_pos", pos)
+        parallel = {key: roads for key, roads in self._pairs.items() if len(roads) > 1}
+        object.__setattr__(self, "_parallel", parallel)
+        entries = np.full((len(self.head), 2), -1, np.int64)
+        for r in range(len(self.head)):
+            a, b = int(self.head[r]), int(self.tail[r])
+            if a != b:
+                entries[r] = (pos[(a, b)], pos[(b, a)])
+        object.__setattr__(self, "_entries", entries)
+
+    def masked(self, blocked: np.ndarray, out: csr_matrix | None = None) -> csr_matrix:
+        """The base graph with blocked roads at infinite length: a copy of the data, no rebuild.
+
+        ``out`` (a matrix from an earlier call) is reused in place."""
+        base = self._base
+        data = base.data.copy()
+        bad = self._entries[np.flatnonzero(blocked)]
+        bad = bad[bad[:, 0] >= 0].ravel()
+        data[bad] = np.inf
+        for (a, b), roads in self._parallel.items():
+            if blocked[roads].any():
+                open_len = [self.length[r] for r in roads if not blocked[r]]
+                data[self._pos[(a, b)]] = max(min(open_len), 1e-6) if open_len else np.inf
+        if out is None:
+            out = csr_matrix((data, base.indices.copy(), base.indptr.copy()), shape=base.shape)
+            out.has_sorted_indices = True
+        else:
+            out.data[:] = data
+        return out
+
+    def matrix(self, blocked: np.ndarray | None = None) -> csr_matrix:
+        """The undirected graph without the blocked roads (duplicates: the shortest is kept)."""
+        keep = np.flatnonzero(self.head != self.tail)
+        if blocked is not None:
+            keep = keep[~blocked[keep]]
         rows = np.concatenate([self.head[keep], self.tail[keep]])
         cols = np.concatenate([self.tail[keep], self.head[keep]])
-        w = np.concatenate([self.length[keep], self.length[keep]])
-        w = np.maximum(w, 1e-6)  # csgraph treats explicit zeros as missing edges
-        m = csr_matrix((w, (rows, cols)), shape=(self.n_nodes, self.n_nodes))
-        edge_road = {}
-        for r in keep:
-            edge_road[(int(self.head[r]), int(self.tail[r]))] = int(r)
-            edge_road[(int(self.tail[r]), int(self.head[r]))] = int(r)
-        return m, edge_road
+        w = np.maximum(np.concatenate([self.length[keep], self.length[keep]]), 1e-6)
+        m = csr_matrix((self.n_nodes, self.n_nodes))
+        if len(rows):
+            # csr_matrix sums duplicates; take the minimum instead by sorting longest-first and overwriting
+            order = np.argsort(-w, kind="stable")
+            key = rows[order] * self.n_nodes + cols[order]
+            _, last = np.unique(key[::-1], return_index=True)
+            pick = order[::-1][last]
+            m = csr_matrix((w[pick], (rows[pick], cols[pick])), shape=(self.n_nodes, self.n_nodes))
+        return m
 
-    def distances(self, sources: np.ndarray | int, blocked: np.ndarray | None = None) -> np.ndarray:
+    def distances(self, sources, blocked: np.ndarray | None = None, matrix: csr_matrix | None = None) -> np.ndarray:
         """Route lengths (m) from each source node to every node; inf where unreachable."""
-        m, _ = self._matrix(blocked)
-        return dijkstra(m, directed=False, indices=sources)
+        m = self.matrix(blocked) if matrix is None else matrix
+        return dijkstra(m, directed=True, indices=sources)  # the matrix is symmetric
 
-    def route(self, source: int, target: int, blocked: np.ndarray | None = None) -> list[int] | None:
+    def road_between(self, a: int, b: int, blocked: np.ndarray | None) -> int:
+        for r in self._pairs[(a, b)]:
+            if blocked is None or not blocked[r]:
+                return r
+        raise KeyError((a, b))
+
+    def route(
+        self, source: int, target: int, blocked: np.ndarray | None = None, matrix: csr_matrix | None = None
+    ) -> list[int] | None:
         """Road indices from source to target in travel order, [] when equal, None when unreachable."""
         if source == target:
             return []
-        m, edge_road = self._matrix(blocked)
-        dist, pred = dijkstra(m, directed=False, indices=source, return_predecessors=True)
+        m = self.matrix(blocked) if matrix is None else matrix
+        dist, pred = dijkstra(m, directed=True, indices=source, return_predecessors=True)
         if not np.isfinite(dist[target]):
             return None
         roads: list[int] = []
         node = target
         while node != source:
             prev = int(pred[node])
-            roads.append(edge_road[(prev, node)])
+            roads.append(self.road_between(prev, node, blocked))
             node = prev
         roads.reverse()
         return roads
