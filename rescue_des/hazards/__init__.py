@@ -1,0 +1,1 @@
+"""Pure hazard models on numpy arrays: collapse and blockades, fire, injury."""
