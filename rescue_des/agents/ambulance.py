@@ -1,0 +1,93 @@
+"""Ambulance teams: find buried people (belief), unbury, load, carry to a refuge, unload.
+
+Choice: the nearest known buried living person, preferring those nobody else is rescuing;
+a person buried deeper than ``TEAM_UP_BURIEDNESS`` welcomes a second and third team. Each
+team lowers buriedness by 1 per cycle (SPEC §5). Loading and unloading take a cycle each.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Generator
+
+import numpy as np
+
+from rescue_des.agents.base import Agent
+from rescue_des.comms import Item
+from rescue_des.world import AMBULANCE_TEAM
+
+TEAM_UP_BURIEDNESS = 30.0
+MAX_TEAM = 3
+BUSY_PENALTY_M = 400.0
+
+
+class AmbulanceTeam(Agent):
+    kind = AMBULANCE_TEAM
+
+    def has_work(self) -> bool:
+        return bool(self.belief.buried)
+
+    def choose_victim(self) -> int | None:
+        b = self.belief
+        victims = [h for h in b.buried if h not in b.dead]
+        if not victims:
+            return None
+        xy = self.sim.humans.xy_at(self.sim.now)[self.h]
+        team: dict[int, int] = {}
+        horizon = self.sim.now - 10 * self.sim.dt
+        for amb, (h, t) in b.rescuing.items():
+            if amb != self.h and t >= horizon:
+                team[h] = team.get(h, 0) + 1
+        best, best_cost = None, np.inf
+        for h in victims:
+            building, buriedness, _ = b.buried[h]
+            d = float(np.linalg.norm(self.sim.city.building_xy[building] - xy))
+            helpers = team.get(h, 0)
+            wanted = 1 + (MAX_TEAM - 1) * (buriedness > TEAM_UP_BURIEDNESS)
+            cost = d + (BUSY_PENALTY_M * 5 if helpers >= wanted else BUSY_PENALTY_M * helpers)
+            if cost < best_cost:
+                best, best_cost = h, cost
+        return best
+
+    def live(self) -> Generator:
+        victim = self.choose_victim()
+        if victim is None:
+            yield from self.explore()
+            return
+        building = self.belief.buried[victim][0]
+        self.tell(Item("rescuing", victim, 0.0, self.h, seen=self.sim.now))
+        goal = int(self.sim.city.building_entrance[building])
+        result = yield from self.travel(goal, keep_going=lambda: victim in self.belief.buried)
+        if result == "locked":
+            yield from self.be_locked(goal)
+            return
+        if result != "arrived":
+            return
+        yield from self.rescue(victim, building)
+
+    def rescue(self, victim: int, building: int) -> Generator:
+        sim = self.sim
+        while self.alive and sim.alive[victim] and sim.humans.buried[victim] > 0:
+            sim.unbury(victim, 1.0)
+            self.act("rescue", victim, f"buriedness={sim.humans.buried[victim]:.0f}")
+            yield self.next_cycle()
+            self.perceive()
+            self.flush()
+        if not (self.alive and sim.alive[victim]):
+            return
+        if sim.humans.building[victim] != building or victim in sim.carried_by_any():
+            return  # another team took the person
+        self.belief.buried.pop(victim, None)
+        sim.load(self.h, victim)
+        self.act("load", victim)
+        yield self.next_cycle()
+        refuge_node = sim.nearest_refuge_node(self.node)
+        if refuge_node is not None and refuge_node != self.node:
+            result = yield from self.travel(refuge_node)
+            while result == "locked" and self.alive:
+                yield from self.be_locked(refuge_node)
+                result = yield from self.travel(refuge_node)
+        if self.alive:
+            refuge = sim.refuge_at(self.node)
+            sim.unload(self.h, refuge)
+            self.act("unload", victim, f"refuge={refuge}")
+            yield self.next_cycle()

@@ -1,0 +1,293 @@
+"""What every agent does: look, remember, tell, and walk the road graph on its own belief.
+
+An agent is one SimPy process. A move along a road is a timeout of ``length / speed``; the
+agent looks around from every node it reaches. A road it finds impassable goes into its
+belief and it plans again; when no route is left in its belief it is *locked*: it sends a
+clear request for the first blocked road on its ideal route and waits a cycle. Subclasses
+implement ``live()``, the agent's own loop.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Generator
+
+import numpy as np
+
+from rescue_des.agents.belief import Belief
+from rescue_des.comms import Item
+from rescue_des.events import AgentAction
+from rescue_des.world import KIND_NAMES
+
+AGENT_SPEED = 40.0 / 60.0  # m/s: RCRS ≈ 0.7 m/s, 40 m per cycle
+CIVILIAN_SPEED = 12.0 / 60.0  # m/s: ≈ 12 m per cycle
+
+
+class Agent:
+    kind: int = -1
+    speed: float = AGENT_SPEED
+    uses_radio: bool = True
+
+    def __init__(self, sim, human: int, index: int) -> None:
+        self.sim = sim
+        self.h = int(human)
+        self.index = index  # position among agents of its kind
+        self.belief = Belief(sim.city.n_roads, sim.city.n_buildings)
+        self.outbox: list[Item] = []
+        self.locked_road: int | None = None
+        self._last_flush = -1
+        self._last_look = -1
+        self._plan_key: tuple | None = None
+        self._plan_matrix = None
+        self._matrix_version = -1
+        self._route: list[int] | None = None
+        self._route_from = -1
+        self.rng = sim.agent_rng(self.h)
+
+    # ---- identity and state ---------------------------------------------------------------
+    @property
+    def label(self) -> str:
+        return f"{KIND_NAMES[self.kind]}#{self.index}"
+
+    @property
+    def node(self) -> int:
+        return int(self.sim.humans.node[self.h])
+
+    @property
+    def alive(self) -> bool:
+        return bool(self.sim.alive[self.h])
+
+    def act(self, action: str, target: int = -1, detail: str = "") -> None:
+        self.sim.emit(AgentAction(self.sim.now, self.sim.cycle, self.h, action, int(target), detail))
+
+    # ---- perception -----------------------------------------------------------------------
+    def perceive(self, force: bool = False) -> None:
+        """Look around from the current node: once per cycle, as RCRS agents get one sense a cycle
+        (``force`` for a second look, e.g. at the fire being fought)."""
+        sim, b, t = self.sim, self.belief, self.sim.now
+        if sim.cycle == self._last_look and not force:
+            return
+        self._last_look = sim.cycle
+        node = self.node
+        roads = sim.sight.roads(node)
+        if len(roads):
+            passable = sim.passable_now()[roads]
+            for r in b.learn_roads(roads, passable, t):
+                ok = bool(b.passable[r])
+                self.outbox.append(Item("cleared" if ok else "blockade", int(r), float(ok), seen=t))
+                if ok:
+                    b.drop_requests([r])
+        watch = sim.sight.fire_watch(node)
+        if len(watch):
+            # from afar only fires show: what is not burning is seen up close, below
+            fier = sim.fire_state.fieryness[watch]
+            on_fire = (fier >= 1) & (fier <= 3)
+            known_fire = (b.fieryness[watch] >= 1) & (b.fieryness[watch] <= 3)
+            look = on_fire | known_fire
+            self._learn_fires(watch[look], fier[look], t)
+        buildings = sim.sight.buildings(node)
+        if len(buildings):
+            self._learn_fires(buildings, sim.fire_state.fieryness[buildings], t)
+            for person in sim.humans_in(buildings):
+                if not sim.alive[person]:
+                    if person not in b.dead:
+                        b.dead.add(person)
+                        b.buried.pop(person, None)
+                        self.outbox.append(Item("dead", int(person), 0.0, seen=t))
+                    continue
+                buried = float(sim.humans.buried[person])
+                if b.learn_buried(int(person), int(sim.humans.building[person]), buried, t):
+                    self.outbox.append(Item("buried", int(person), buried, int(sim.humans.building[person]), seen=t))
+
+    def _learn_fires(self, buildings: np.ndarray, fieryness: np.ndarray, t: float) -> None:
+        b = self.belief
+        for k in b.learn_fires(buildings, fieryness, t):
+            f = int(b.fieryness[k])
+            if 1 <= f <= 3 or f in (5, 6, 7, 8):
+                self.outbox.append(Item("fire", int(k), float(f), seen=t))
+
+    def hear(self, items, t: float) -> None:
+        """A message arrived: fold its items into the belief (newer knowledge wins)."""
+        b = self.belief
+        road_items = [it for it in items if it.topic in ("blockade", "cleared")]
+        if road_items:
+            roads = np.fromiter((it.subject for it in road_items), np.int64, len(road_items))
+            ok = np.fromiter((it.topic == "cleared" for it in road_items), bool, len(road_items))
+            seen = np.fromiter((it.seen for it in road_items), float, len(road_items))
+            b.learn_roads_at(roads, ok, seen)
+        for it in items:
+            if it.topic in ("blockade", "cleared"):
+                if it.topic == "cleared":
+                    b.drop_requests([it.subject])
+                    for agent, (road, _, _) in list(b.locked.items()):
+                        if road == it.subject:
+                            del b.locked[agent]
+            elif it.topic == "fire":
+                b.learn_fires(np.array([it.subject]), np.array([int(it.value)], np.int8), it.seen)
+            elif it.topic == "buried":
+                if it.subject not in b.dead:
+                    b.learn_buried(it.subject, it.extra, it.value, it.seen)
+            elif it.topic == "dead":
+                b.dead.add(it.subject)
+                b.buried.pop(it.subject, None)
+            elif it.topic == "rescuing":
+                b.rescuing[int(it.extra)] = (it.subject, it.seen)
+            elif it.topic in ("clear_request", "locked"):
+                b.locked[int(it.extra)] = (it.subject, int(it.value), it.seen)
+                b.add_request(it.subject, int(it.extra))
+                b.learn_roads(np.array([it.subject]), np.array([False]), it.seen)
+            elif it.topic == "unlocked":
+                b.locked.pop(int(it.extra), None)
+        self.on_heard(items)
+
+    def on_heard(self, items) -> None:
+        """Hook for agents that react to news (police re-deciding)."""
+
+    def tell(self, item: Item) -> None:
+        self.outbox.append(item)
+
+    def flush(self, force: bool = False) -> None:
+        """Send what is new, once per cycle: radio when it is up, voice otherwise."""
+        cycle = self.sim.cycle
+        if not self.outbox or (cycle == self._last_flush and not force):
+            return
+        self._last_flush = cycle
+        items, self.outbox = self.outbox, []
+        comms = self.sim.comms
+        if self.uses_radio and comms.up["radio"]:
+            budget_items = max(1, (self.sim.scenario.comms.radio.budget_bytes // 8) // max(1, self.sim.n_agents))
+            sent = comms.radio(self.h, items[:budget_items])
+            if not sent:
+                comms.voice(self.h, items)
+        else:
+            comms.voice(self.h, items, topic="help" if not self.uses_radio else "report")
+
+    # ---- time -----------------------------------------------------------------------------
+    def next_cycle(self):
+        """Wait until one second after the next cycle's physics."""
+        return self.sim.env.timeout(self.sim.until_next_cycle())
+
+    # ---- movement -------------------------------------------------------------------------
+    def plan(self, target: int) -> list[int] | None:
+        """The rest of the route to ``target`` on the belief; recomputed only when the belief's
+        blocked set changed, the target changed, or the agent left its planned route."""
+        b = self.belief
+        graph = self.sim.prepared.graph
+        if self._matrix_version != b.version:
+            self._matrix_version = b.version
+            self._plan_matrix = graph.masked(b.blocked_mask(), out=self._plan_matrix)
+        key = (b.version, target)
+        if key == self._plan_key and self._route is not None and self._route_from == self.node:
+            return self._route
+        self._plan_key = key
+        self._route = graph.route(self.node, target, b.blocked_mask(), matrix=self._plan_matrix)
+        self._route_from = self.node
+        return self._route
+
+    def _advance_route(self, road: int) -> None:
+        """After walking ``road``, the cached route continues from the new node."""
+        if self._route and self._route[0] == road:
+            self._route = self._route[1:]
+            self._route_from = self.node
+
+    def first_blocked_on_ideal_route(self, target: int) -> int | None:
+        ideal = self.sim.prepared.graph.route(self.node, target, matrix=self.sim.full_matrix)
+        if not ideal:
+            return None
+        blocked = self.belief.blocked_mask()
+        for r in ideal:
+            if blocked[r]:
+                return int(r)
+        return None
+
+    def walk_road(self, road: int) -> Generator:
+        sim = self.sim
+        head, tail = int(sim.city.road_head[road]), int(sim.city.road_tail[road])
+        nxt = tail if self.node == head else head
+        duration = float(sim.city.road_length[road]) / self.speed
+        sim.humans.start_move(self.h, sim.city.node_xy[nxt], sim.now, sim.now + duration)
+        yield sim.env.timeout(duration)
+        sim.humans.node[self.h] = nxt
+        self._advance_route(road)
+        carried = sim.carrying.get(self.h)
+        if carried is not None:
+            sim.humans.node[carried] = nxt
+            sim.humans.place(carried, sim.city.node_xy[nxt], sim.now)
+
+    def travel(self, target: int, keep_going: Callable[[], bool] | None = None) -> Generator:
+        """Walk to ``target``; the generator's value is "arrived", "locked", "aborted" or "dead"."""
+        sim = self.sim
+        while self.node != target:
+            if not self.alive:
+                return "dead"
+            self.perceive()
+            route = self.plan(target)
+            if route is None:
+                return "locked"
+            road = route[0]
+            if not sim.passable_now()[road]:
+                # it stands at the road's end, so it sees it: the next plan avoids it
+                self.belief.learn_roads(np.array([road]), np.array([False]), sim.now)
+                self.outbox.append(Item("blockade", road, 0.0, seen=sim.now))
+                continue
+            if self.locked_road is not None:
+                self.unlock()
+            yield from self.walk_road(road)
+            self.perceive()
+            self.flush()
+            if keep_going is not None and not keep_going():
+                return "aborted"
+        return "arrived"
+
+    def be_locked(self, target: int) -> Generator:
+        """No route in the belief: ask the police for the first blocked road of the ideal route."""
+        road = self.first_blocked_on_ideal_route(target)
+        if road is not None and road != self.locked_road:
+            self.locked_road = road
+            self.belief.add_request(road, self.h)
+            self.tell(Item("clear_request", road, float(self.kind), self.h, seen=self.sim.now))
+            self.act("locked", road)
+        self.flush()
+        yield self.next_cycle()
+        self.forget_old_blocks()
+
+    def unlock(self) -> None:
+        self.locked_road = None
+        self.tell(Item("unlocked", -1, float(self.kind), self.h, seen=self.sim.now))
+
+    def forget_old_blocks(self, horizon_cycles: float = 20.0) -> None:
+        """Blockades known only from long ago are doubted again, so a locked agent retries."""
+        b = self.belief
+        old = (b.passable == 0) & (b.road_seen < self.sim.now - horizon_cycles * self.sim.dt)
+        if old.any():
+            b.passable[old] = -1.0
+            b.version += 1
+
+    def idle(self) -> Generator:
+        self.flush()
+        yield self.next_cycle()
+
+    def explore(self, area_nodes: np.ndarray | None = None) -> Generator:
+        """Nothing to do: walk toward a random node to discover fires, victims and blockades."""
+        nodes = area_nodes if area_nodes is not None and len(area_nodes) else np.arange(self.sim.city.n_nodes)
+        target = int(self.rng.choice(nodes))
+        result = yield from self.travel(target, keep_going=lambda: not self.has_work())
+        if result == "locked":
+            yield from self.idle()
+
+    def has_work(self) -> bool:
+        return False
+
+    # ---- the process ----------------------------------------------------------------------
+    def run(self) -> Generator:
+        yield self.sim.env.timeout(self.sim.agents_start_time())
+        while self.alive:
+            self.perceive()
+            before = self.sim.now
+            yield from self.live()
+            if self.sim.now == before:  # a turn that took no time (nothing to do, aborted): wait a cycle
+                yield from self.idle()
+        self.flush(force=True)
+
+    def live(self) -> Generator:  # pragma: no cover - every kind overrides it
+        raise NotImplementedError
+        yield

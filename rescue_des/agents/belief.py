@@ -1,0 +1,93 @@
+"""What one agent knows: what it saw and what it was told, each with the time it learned it.
+
+Decisions read the belief only, never the world. Arrays for the many (roads, buildings),
+dicts for the few (buried people, locked agents, requests). ``version`` changes whenever
+the known blockades change, so routes can be cached between changes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+UNKNOWN = -1.0
+
+
+@dataclass
+class Belief:
+    n_roads: int
+    n_buildings: int
+    passable: np.ndarray = field(init=False)  # (R,) 1 passable, 0 blocked, -1 unknown (routing treats as open)
+    road_seen: np.ndarray = field(init=False)  # (R,) when learned, -inf never
+    fieryness: np.ndarray = field(init=False)  # (B,) last known fieryness, -1 unknown
+    fire_seen: np.ndarray = field(init=False)
+    buried: dict[int, tuple[int, float, float]] = field(default_factory=dict)  # human → (building, buriedness, t)
+    locked: dict[int, tuple[int, int, float]] = field(default_factory=dict)  # agent → (road, kind, t)
+    requests: dict[int, set[int]] = field(default_factory=dict)  # road → requesting humans
+    rescuing: dict[int, tuple[int, float]] = field(default_factory=dict)  # ambulance → (human, t)
+    dead: set[int] = field(default_factory=set)
+    version: int = 0
+
+    def __post_init__(self) -> None:
+        self.passable = np.full(self.n_roads, UNKNOWN)
+        self.road_seen = np.full(self.n_roads, -np.inf)
+        self.fieryness = np.full(self.n_buildings, -1, np.int8)
+        self.fire_seen = np.full(self.n_buildings, -np.inf)
+
+    def blocked_mask(self) -> np.ndarray:
+        return self.passable == 0
+
+    def learn_roads(self, roads: np.ndarray, passable: np.ndarray, t: float) -> np.ndarray:
+        """Record road states seen at time t; returns the roads whose known state changed."""
+        newer = self.road_seen[roads] <= t
+        roads, passable = roads[newer], passable[newer]
+        old = self.passable[roads]
+        value = passable.astype(float)
+        changed = roads[old != value]
+        self.passable[roads] = value
+        self.road_seen[roads] = t
+        if np.any((old == 0) != (value == 0)):
+            self.version += 1  # only a change of the blocked set changes routes
+        return changed
+
+    def learn_roads_at(self, roads: np.ndarray, passable: np.ndarray, seen: np.ndarray) -> None:
+        """Told road states, each learned by its sender at its own time; newer knowledge wins."""
+        newer = self.road_seen[roads] <= seen
+        roads, passable, seen = roads[newer], passable[newer], seen[newer]
+        if len(roads) == 0:
+            return
+        old = self.passable[roads]
+        value = passable.astype(float)
+        self.passable[roads] = value
+        self.road_seen[roads] = seen
+        if np.any((old == 0) != (value == 0)):
+            self.version += 1
+
+    def learn_fires(self, buildings: np.ndarray, fieryness: np.ndarray, t: float) -> np.ndarray:
+        newer = self.fire_seen[buildings] <= t
+        buildings, fieryness = buildings[newer], fieryness[newer]
+        changed = buildings[self.fieryness[buildings] != fieryness]
+        self.fieryness[buildings] = fieryness
+        self.fire_seen[buildings] = t
+        return changed
+
+    def burning(self) -> np.ndarray:
+        f = self.fieryness
+        return np.flatnonzero((f >= 1) & (f <= 3))
+
+    def learn_buried(self, human: int, building: int, buriedness: float, t: float) -> bool:
+        old = self.buried.get(human)
+        if old is not None and old[2] > t:
+            return False
+        if buriedness <= 0:
+            return self.buried.pop(human, None) is not None
+        self.buried[human] = (building, buriedness, t)
+        return old is None or old[1] != buriedness
+
+    def add_request(self, road: int, requester: int) -> None:
+        self.requests.setdefault(road, set()).add(requester)
+
+    def drop_requests(self, roads) -> None:
+        for r in roads:
+            self.requests.pop(int(r), None)

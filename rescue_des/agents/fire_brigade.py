@@ -1,0 +1,99 @@
+"""Fire brigades: go to a known fire, pour water from within range, refill when empty.
+
+Target choice (``strategy``): "nearest" known burning building, or "dangerous" (the most
+fuel left, weighted by nearness). A brigade stands at a node within ``water_range`` of the
+building (the building's entrance, or the first such node on its route) and pours up to
+``pour_per_cycle`` each cycle through the fire model's API. Refill at a refuge (1500 per
+cycle) or a hydrant (400 per cycle), whichever is nearer.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Generator
+
+import numpy as np
+
+from rescue_des.agents.base import Agent
+from rescue_des.world import FIRE_BRIGADE
+
+TANK = 15000.0
+POUR_PER_CYCLE = 3000.0
+WATER_RANGE = 50.0
+REFILL_REFUGE = 1500.0
+REFILL_HYDRANT = 400.0
+
+
+class FireBrigade(Agent):
+    kind = FIRE_BRIGADE
+
+    def __init__(self, sim, human: int, index: int, strategy: str = "nearest") -> None:
+        super().__init__(sim, human, index)
+        self.water = TANK
+        self.strategy = strategy
+        self.target: int | None = None
+
+    def has_work(self) -> bool:
+        return len(self.belief.burning()) > 0 or self.water <= 0
+
+    def choose_fire(self) -> int | None:
+        fires = self.belief.burning()
+        if len(fires) == 0:
+            return None
+        xy = self.sim.humans.xy_at(self.sim.now)[self.h]
+        d = np.linalg.norm(self.sim.city.building_xy[fires] - xy, axis=1)
+        if self.strategy == "dangerous":
+            weight = self.sim.city.building_total_area[fires] / (1.0 + d / 100.0)
+            return int(fires[int(np.argmax(weight))])
+        return int(fires[int(np.argmin(d))])
+
+    def in_range(self, building: int) -> bool:
+        xy = self.sim.city.node_xy[self.node]
+        return float(np.linalg.norm(self.sim.city.building_xy[building] - xy)) <= WATER_RANGE
+
+    def live(self) -> Generator:
+        if self.water <= 0:
+            yield from self.refill()
+            return
+        target = self.choose_fire()
+        if target is None:
+            yield from self.explore()
+            return
+        self.target = target
+        if not self.in_range(target):
+            goal = int(self.sim.city.building_entrance[target])
+            result = yield from self.travel(
+                goal, keep_going=lambda: not self.in_range(target) and self.belief.fieryness[target] in (1, 2, 3)
+            )
+            if result == "locked" and not self.in_range(target):
+                yield from self.be_locked(goal)
+                return
+        if self.in_range(target):
+            yield from self.extinguish(target)
+
+    def extinguish(self, building: int) -> Generator:
+        sim = self.sim
+        while self.water > 0 and self.alive and sim.burning_mask()[building]:
+            amount = min(POUR_PER_CYCLE, self.water)
+            used = sim.pour_water(building, amount)
+            self.water -= used
+            self.act("extinguish", building, f"water={used:.0f}")
+            yield self.next_cycle()
+            self.perceive()
+            self.belief.learn_fires(np.array([building]), sim.fire_state.fieryness[[building]], sim.now)
+            self.flush()
+
+    def refill(self) -> Generator:
+        sim = self.sim
+        goal, rate = sim.nearest_water(self.node)
+        if goal is None:
+            yield from self.idle()
+            return
+        if self.node != goal:
+            result = yield from self.travel(goal)
+            if result == "locked":
+                yield from self.be_locked(goal)
+                return
+        while self.water < TANK and self.alive:
+            self.water = min(TANK, self.water + rate)
+            self.act("refill", goal, f"water={self.water:.0f}")
+            yield self.next_cycle()

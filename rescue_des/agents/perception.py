@@ -1,0 +1,80 @@
+"""What can be seen from each node, precomputed once: agents look from the node they stand on.
+
+SPEC §6: an agent sees what lies within 30 m. Roads are seen when a point of the road is
+within range (their incident roads always are); buildings when their representative point is
+in range or their entrance is this node.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from rescue_des.city.model import City
+
+
+@dataclass(frozen=True)
+class Sight:
+    road_offsets: np.ndarray
+    road_list: np.ndarray
+    building_offsets: np.ndarray
+    building_list: np.ndarray
+    fire_offsets: np.ndarray
+    fire_list: np.ndarray
+
+    def roads(self, node: int) -> np.ndarray:
+        return self.road_list[self.road_offsets[node] : self.road_offsets[node + 1]]
+
+    def buildings(self, node: int) -> np.ndarray:
+        return self.building_list[self.building_offsets[node] : self.building_offsets[node + 1]]
+
+    def fire_watch(self, node: int) -> np.ndarray:
+        """Buildings whose fire (flames, smoke) is visible from the node."""
+        return self.fire_list[self.fire_offsets[node] : self.fire_offsets[node + 1]]
+
+
+def _csr(groups: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    offsets = np.zeros(len(groups) + 1, np.int64)
+    offsets[1:] = np.cumsum([len(g) for g in groups])
+    flat = np.concatenate(groups) if groups else np.zeros(0, np.int64)
+    return offsets, flat.astype(np.int64)
+
+
+def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    ab = b - a
+    t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12), 0.0, 1.0)
+    return np.linalg.norm(a + ab * t[:, None] - p, axis=1)
+
+
+def build_sight(city: City, range_m: float = 30.0, fire_range_m: float = 200.0) -> Sight:
+    xy = city.node_xy
+    a, b = xy[city.road_head], xy[city.road_tail]
+    half = 0.5 * np.linalg.norm(b - a, axis=1)
+    mid_tree = cKDTree(0.5 * (a + b))
+    roads_per_node: list[np.ndarray] = []
+    reach = range_m + float(half.max()) if len(half) else range_m
+    candidates = mid_tree.query_ball_point(xy, reach) if len(half) else [[] for _ in range(len(xy))]
+    for node, cand in enumerate(candidates):
+        cand = np.asarray(cand, dtype=np.int64)
+        if len(cand):
+            d = _segment_distance(np.broadcast_to(xy[node], (len(cand), 2)), a[cand], b[cand])
+            cand = cand[d <= range_m]
+        roads_per_node.append(np.sort(cand))
+    b_tree = cKDTree(city.building_xy) if city.n_buildings else None
+    by_entrance: list[list[int]] = [[] for _ in range(len(xy))]
+    for k, e in enumerate(city.building_entrance):
+        by_entrance[e].append(k)
+    buildings_per_node = []
+    for node in range(len(xy)):
+        near = b_tree.query_ball_point(xy[node], range_m) if b_tree is not None else []
+        buildings_per_node.append(np.unique(np.asarray(list(near) + by_entrance[node], dtype=np.int64)))
+    fire_per_node = []
+    for node in range(len(xy)):
+        far = b_tree.query_ball_point(xy[node], fire_range_m) if b_tree is not None and fire_range_m > 0 else []
+        fire_per_node.append(np.unique(np.asarray(list(far), dtype=np.int64)))
+    ro, rl = _csr(roads_per_node)
+    bo, bl = _csr(buildings_per_node)
+    fo, fl = _csr(fire_per_node)
+    return Sight(ro, rl, bo, bl, fo, fl)

@@ -1,0 +1,219 @@
+"""Police forces: score the paths of their territory with V = Σ αᵢ c_ik, clear the best, repeat.
+
+Candidates are the paths of the police's partition that its belief knows to be blocked; when
+none is known, the paths whose state is unknown (it goes to look). Free police choose over
+the whole map and put requested paths first. A police clears whatever blocks its own way
+(it is never locked), clears every blocked road of its target at the scenario's rate from
+the road's end, and chooses again after each path, or earlier when news makes the target
+worthless (someone else opened it). Every choice is a ``Decision`` event.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Generator
+
+import numpy as np
+
+from rescue_des.agents.base import Agent
+from rescue_des.comms import Item
+from rescue_des.events import CoefficientUpdate, Decision, RoadCleared
+from rescue_des.police import features as feat
+from rescue_des.police.policy import choose, values
+from rescue_des.world import POLICE_FORCE
+
+TOP_CANDIDATES = 5
+
+
+class PoliceForce(Agent):
+    kind = POLICE_FORCE
+
+    def __init__(self, sim, human: int, index: int, partition: int, learner) -> None:
+        super().__init__(sim, human, index)
+        self.partition = partition
+        self.learner = learner
+        paths = sim.prepared.path_partition
+        self.territory = np.flatnonzero(paths == partition) if partition >= 0 else np.arange(len(paths))
+        self.target: int | None = None
+        self.worthless = False
+        self.cleared_paths = 0
+        self.decisions = 0
+
+    @property
+    def free(self) -> bool:
+        return self.partition < 0
+
+    # ---- belief about paths -------------------------------------------------------------
+    def path_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(known blocked, known open) per path, from the belief's road states."""
+        paths = self.sim.prepared.paths
+        p = self.belief.passable
+        blocked = paths.any_over_roads(p == 0)
+        unknown = paths.any_over_roads(p < 0)
+        return blocked, ~blocked & ~unknown
+
+    def candidates(self) -> tuple[np.ndarray, str]:
+        blocked, known_open = self.path_state()
+        if self.free:
+            requested = np.unique(
+                [self.sim.prepared.paths.road_path[r] for r, who in self.belief.requests.items() if who]
+            ).astype(np.int64)
+            requested = requested[blocked[requested]] if len(requested) else requested
+            if len(requested):
+                return requested, "requests"
+        cand = self.territory[blocked[self.territory]]
+        if len(cand):
+            return cand, "known_blocked"
+        cand = self.territory[~known_open[self.territory]]
+        if len(cand):
+            return cand, "unknown"
+        everywhere = np.flatnonzero(blocked)
+        return everywhere, "elsewhere"
+
+    def decide(self) -> int | None:
+        sim = self.sim
+        cand, reason = self.candidates()
+        if len(cand) == 0:
+            return None
+        counts = sim.path_counts(self.belief)
+        xy = sim.humans.xy_at(sim.now)[self.h]
+        c = feat.features(cand, xy, self.belief, sim.path_geometry, counts, sim.city.building_xy)
+        alpha = self.learner.alpha.copy()
+        v = values(c, alpha)
+        k = choose(v, self.rng, sim.scenario.police.policy, float(sim.live["police.epsilon"]))
+        order = np.argsort(-v, kind="stable")[:TOP_CANDIDATES]
+        if k not in order:
+            order = np.concatenate([[k], order[:-1]])
+        self.learner.on_decision(c[k], k, float(v[k]), sim.cycle)
+        self.decisions += 1
+        sim.emit(
+            Decision(
+                sim.now,
+                sim.cycle,
+                agent=self.h,
+                police_index=self.index,
+                chosen_path=int(cand[k]),
+                value=float(v[k]),
+                alpha=tuple(float(a) for a in alpha),
+                candidates=tuple(int(cand[i]) for i in order),
+                features=tuple(tuple(round(float(x), 4) for x in c[i]) for i in order),
+                values=tuple(round(float(v[i]), 4) for i in order),
+                reason=reason,
+            )
+        )
+        return int(cand[k])
+
+    def on_heard(self, items) -> None:
+        if self.target is None:
+            return
+        roads = self.sim.prepared.paths.members(self.target)
+        if np.all(self.belief.passable[roads] == 1):
+            self.worthless = True
+
+    # ---- acting ---------------------------------------------------------------------------
+    def live(self) -> Generator:
+        self.emit_learning(self.learner.on_cycle(self, self.sim.cycle))
+        path = self.decide()
+        if path is None:
+            yield from self.explore(self.territory_nodes())
+            return
+        self.target, self.worthless = path, False
+        yield from self.work_on(path)
+        self.target = None
+
+    def territory_nodes(self) -> np.ndarray:
+        roads = self.sim.prepared.paths.roads
+        mask = np.isin(self.sim.prepared.paths.road_path[roads], self.territory)
+        r = roads[mask]
+        return np.unique(np.concatenate([self.sim.city.road_head[r], self.sim.city.road_tail[r]]))
+
+    def path_nodes(self, path: int) -> tuple[list[int], list[int]]:
+        """Roads of the path in chain order and the node sequence they join."""
+        city = self.sim.city
+        roads = [int(r) for r in self.sim.prepared.paths.members(path)]
+        h, t = int(city.road_head[roads[0]]), int(city.road_tail[roads[0]])
+        if len(roads) > 1:
+            nh, nt = int(city.road_head[roads[1]]), int(city.road_tail[roads[1]])
+            start = t if h in (nh, nt) else h
+        else:
+            start = h
+        nodes = [start]
+        for r in roads:
+            a, b = int(city.road_head[r]), int(city.road_tail[r])
+            nodes.append(b if nodes[-1] == a else a)
+        return roads, nodes
+
+    def work_on(self, path: int) -> Generator:
+        sim = self.sim
+        roads, nodes = self.path_nodes(path)
+        xy = sim.city.node_xy[self.node]
+        if np.linalg.norm(sim.city.node_xy[nodes[-1]] - xy) < np.linalg.norm(sim.city.node_xy[nodes[0]] - xy):
+            roads, nodes = roads[::-1], nodes[::-1]
+        result = yield from self.travel_clearing(nodes[0])
+        if result != "arrived":
+            return
+        requesters = set()
+        for r in roads:
+            requesters |= self.belief.requests.get(r, set())
+        for r in roads:
+            if not self.alive or self.worthless:
+                break
+            if not sim.passable_now()[r] or sim.roads.cost[r] > 0:
+                yield from self.clear_road(r)
+            yield from self.walk_road(r)
+            self.perceive()
+            self.flush()
+        else:
+            self.cleared_paths += 1
+            sim.note_path_cleared(self, path, requesters)
+
+    def travel_clearing(self, target: int) -> Generator:
+        sim = self.sim
+        while self.node != target:
+            if not self.alive:
+                return "dead"
+            self.perceive()
+            route = self.plan(target)
+            if route is None:
+                route = sim.prepared.graph.route(self.node, target, matrix=sim.full_matrix)
+            if route is None:
+                return "unreachable"
+            road = route[0]
+            if not sim.passable_now()[road]:
+                yield from self.clear_road(road)
+            yield from self.walk_road(road)
+            self.perceive()
+            self.flush()
+            if self.worthless:
+                return "aborted"
+        return "arrived"
+
+    def clear_road(self, road: int) -> Generator:
+        sim = self.sim
+        while self.alive and sim.roads.cost[road] > 0:
+            rate = float(sim.live["police.clear_rate"])
+            done = sim.roads.clear(road, rate)
+            sim.roads_changed()
+            sim.emit(RoadCleared(sim.now, sim.cycle, self.h, road, done, float(sim.roads.cost[road])))
+            yield self.next_cycle()
+            self.emit_learning(self.learner.on_cycle(self, sim.cycle))
+        self.belief.learn_roads(np.array([road]), np.array([True]), sim.now)
+        self.belief.drop_requests([road])
+        self.tell(Item("cleared", road, 1.0, seen=sim.now))
+        self.flush()
+
+    def emit_learning(self, update: dict | None) -> None:
+        if not update:
+            return
+        sim = self.sim
+        sim.emit(
+            CoefficientUpdate(
+                sim.now,
+                sim.cycle,
+                agent=self.h,
+                police_index=self.index,
+                method=self.learner.method,
+                alpha_before=tuple(float(a) for a in update["alpha_before"]),
+                alpha_after=tuple(float(a) for a in update["alpha_after"]),
+                signals={k: float(v) for k, v in update.get("signals", {}).items()},
+            )
+        )

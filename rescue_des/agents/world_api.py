@@ -1,0 +1,142 @@
+"""The few ways agents touch the world, mixed into the simulation: one place per kind of change.
+
+Agents read their belief to decide and call these to act; each keeps the world's arrays
+consistent (a carried person moves with its ambulance; water goes through the fire model).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rescue_des.hazards import fire
+
+
+class AgentWorldAPI:
+    # ---- time -----------------------------------------------------------------------------
+    def until_next_cycle(self) -> float:
+        nxt = (self.cycle + 1) * self.dt + 1.0
+        return max(nxt - self.now, 1e-6)
+
+    def agents_start_time(self) -> float:
+        return self.scenario.run.agents_start_cycle * self.dt + 1.0
+
+    def agent_rng(self, human: int) -> np.random.Generator:
+        return np.random.default_rng(np.random.SeedSequence([self.seed, 7919, int(human)]))
+
+    # ---- roads ----------------------------------------------------------------------------
+    def passable_now(self) -> np.ndarray:
+        if self._passable_cache is None:
+            self._passable_cache = self.roads.passable()
+        return self._passable_cache
+
+    def roads_changed(self) -> None:
+        self._passable_cache = None
+
+    # ---- buildings and water --------------------------------------------------------------
+    def pour_water(self, building: int, amount: float) -> float:
+        self.fire_state, used = fire.apply_water(self.fire_state, int(building), float(amount), self.fire_params)
+        return float(used)
+
+    def nearest_water(self, node: int) -> tuple[int | None, float]:
+        """Node of the nearest refuge entrance or hydrant, and its refill rate per cycle."""
+        from rescue_des.agents.fire_brigade import REFILL_HYDRANT, REFILL_REFUGE
+
+        xy = self.city.node_xy[node]
+        best, rate, best_d = None, 0.0, np.inf
+        for n in self.refuge_nodes:
+            d = float(np.linalg.norm(self.city.node_xy[n] - xy))
+            if d < best_d:
+                best, rate, best_d = int(n), REFILL_REFUGE, d
+        for n in self.hydrant_nodes:
+            d = float(np.linalg.norm(self.city.node_xy[n] - xy))
+            if d * (REFILL_REFUGE / REFILL_HYDRANT) ** 0.5 < best_d:
+                best, rate, best_d = int(n), REFILL_HYDRANT, d
+        return best, rate
+
+    # ---- people ---------------------------------------------------------------------------
+    def humans_in(self, buildings: np.ndarray) -> list[int]:
+        """People inside these buildings (not those being carried)."""
+        occ = self.occupants()
+        out: list[int] = []
+        for b in buildings.tolist():
+            out.extend(occ.get(b, ()))
+        return out
+
+    def occupants(self) -> dict[int, list[int]]:
+        if self._occupants is None:
+            occ: dict[int, list[int]] = {}
+            for h, b in enumerate(self.humans.building.tolist()):
+                if b >= 0:
+                    occ.setdefault(b, []).append(h)
+            self._occupants = occ
+        return self._occupants
+
+    def moved_buildings(self) -> None:
+        self._occupants = None
+
+    def unbury(self, human: int, amount: float) -> None:
+        self.humans.buried[human] = max(0.0, float(self.humans.buried[human]) - amount)
+
+    def carried_by_any(self) -> set[int]:
+        return set(self.carrying.values())
+
+    def load(self, ambulance: int, human: int) -> None:
+        h = self.humans
+        self.moved_buildings()
+        h.building[human] = -1
+        h.carried_by[human] = ambulance
+        h.node[human] = h.node[ambulance]
+        self.carrying[ambulance] = human
+
+    def unload(self, ambulance: int, refuge: int | None) -> None:
+        human = self.carrying.pop(ambulance, None)
+        if human is None:
+            return
+        h = self.humans
+        h.carried_by[human] = -1
+        if refuge is not None:
+            self.enter_refuge(human, refuge)
+        else:
+            h.place(human, self.city.node_xy[h.node[ambulance]], self.now)
+
+    def leave_building(self, human: int) -> None:
+        h = self.humans
+        self.moved_buildings()
+        h.building[human] = -1
+        h.place(human, self.city.node_xy[h.node[human]], self.now)
+
+    def enter_refuge(self, human: int, refuge: int | None) -> None:
+        if refuge is None:
+            return
+        h = self.humans
+        self.moved_buildings()
+        h.building[human] = refuge
+        h.node[human] = self.city.building_entrance[refuge]
+        h.place(human, self.city.building_xy[refuge], self.now)
+
+    def in_refuge(self, human: int) -> bool:
+        b = int(self.humans.building[human])
+        return b >= 0 and bool(self.refuge_mask[b])
+
+    def nearest_refuge_node(self, node: int) -> int | None:
+        if len(self.refuge_nodes) == 0:
+            return None
+        d = self.refuge_node_distance[:, node]
+        k = int(np.argmin(d))
+        if not np.isfinite(d[k]):
+            xy = self.city.node_xy[node]
+            k = int(np.argmin(np.linalg.norm(self.city.node_xy[self.refuge_nodes] - xy, axis=1)))
+        return int(self.refuge_nodes[k])
+
+    def refuge_at(self, node: int) -> int | None:
+        """The refuge whose entrance is this node with a free bed (first by index), else None."""
+        for r in self.city.refuges:
+            if self.city.building_entrance[r] == node and self.refuge_has_bed(int(r)):
+                return int(r)
+        return None
+
+    def refuge_has_bed(self, refuge: int) -> bool:
+        beds = self.refuge_capacity.get(refuge, -1)
+        if beds < 0:
+            return True
+        return int(np.count_nonzero((self.humans.building == refuge) & self.alive)) < beds

@@ -1,0 +1,145 @@
+"""Communication channels (SPEC §6): voice and radio, with delay, range, budget and dropout.
+
+A message carries a list of report items (8 bytes each plus a 4-byte header). Its fate is
+decided when it is sent (channel down, failure, over budget) or when it arrives after the
+channel's delay (each receiver in reach may still miss it: dropout). Delivery is a SimPy
+timeout with a callback, so a message costs no process of its own. Every message becomes
+one ``Message`` event when its fate is known.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from rescue_des.events import Message
+
+HEADER_BYTES = 4
+ITEM_BYTES = 8
+
+
+@dataclass(frozen=True)
+class Item:
+    """One fact: ``topic`` about ``subject`` (a road, building or human index) with a value."""
+
+    topic: str  # "blockade" | "cleared" | "fire" | "buried" | "locked" | "clear_request" | "rescuing" | "help"
+    subject: int
+    value: float
+    extra: int = -1  # e.g. the building of a buried human, the kind of a locked agent
+    seen: float = 0.0  # when the sender learned it
+
+
+def message_size(items: Sequence[Item]) -> int:
+    return HEADER_BYTES + ITEM_BYTES * len(items)
+
+
+class Comms:
+    """The channels of one run. ``deliver(receiver, items, time)`` is the engine's callback."""
+
+    def __init__(
+        self,
+        env,
+        scenario_comms,
+        dt: float,
+        rng: np.random.Generator,
+        emit: Callable[[Message], None],
+        deliver: Callable[[int, Sequence[Item], float], None],
+        positions: Callable[[], np.ndarray],
+        agents: Callable[[], np.ndarray],
+    ) -> None:
+        self.env = env
+        self.cfg = scenario_comms
+        self.dt = dt
+        self.rng = rng
+        self.emit = emit
+        self.deliver = deliver
+        self.positions = positions  # (H, 2) current xy of every human
+        self.agents = agents  # human indices of the agents that listen to the radio
+        self.up = {"radio": True, "voice": True}
+        self._radio_cycle = -1
+        self._radio_used = 0
+        self._voice_cycle: dict[int, int] = {}
+        self._voice_count: dict[int, int] = {}
+        self.dropout = {"radio": scenario_comms.radio.dropout, "voice": scenario_comms.voice.dropout}
+        self.failure = scenario_comms.radio.failure
+        self.budget = scenario_comms.radio.budget_bytes
+        self.delivered = 0
+
+    def set_up(self, channel: str, up: bool) -> None:
+        self.up[channel] = up
+
+    def _cycle(self) -> int:
+        return int(self.env.now // self.dt)
+
+    def _refuse(self, sender: int, channel: str, topic: str, size: int, status: str) -> bool:
+        now = float(self.env.now)
+        self.emit(Message(now, self._cycle(), sender, -1, channel, topic, size, now, status))
+        return False
+
+    def radio(self, sender: int, items: Sequence[Item], topic: str = "report") -> bool:
+        """Broadcast to every agent; False when the message was refused at send."""
+        size = message_size(items)
+        if not self.up["radio"]:
+            return self._refuse(sender, "radio", topic, size, "channel_down")
+        cycle = self._cycle()
+        if cycle != self._radio_cycle:
+            self._radio_cycle, self._radio_used = cycle, 0
+        if self._radio_used + size > self.budget:
+            return self._refuse(sender, "radio", topic, size, "over_budget")
+        self._radio_used += size
+        if self.failure > 0 and self.rng.random() < self.failure:
+            return self._refuse(sender, "radio", topic, size, "failed")
+        receivers = [int(a) for a in self.agents() if a != sender]
+        self._schedule(sender, "radio", topic, list(items), size, receivers, self.cfg.radio.delay_cycles)
+        return True
+
+    def voice(self, sender: int, items: Sequence[Item], topic: str = "report") -> bool:
+        """Say it aloud: heard by every human within range at the time of sending."""
+        cfg = self.cfg.voice
+        items = list(items)[: max(0, (cfg.message_bytes - HEADER_BYTES) // ITEM_BYTES)]
+        size = message_size(items)
+        if not self.up["voice"]:
+            return self._refuse(sender, "voice", topic, size, "channel_down")
+        cycle = self._cycle()
+        if self._voice_cycle.get(sender) != cycle:
+            self._voice_cycle[sender], self._voice_count[sender] = cycle, 0
+        if self._voice_count[sender] >= cfg.messages_per_cycle:
+            return self._refuse(sender, "voice", topic, size, "over_budget")
+        self._voice_count[sender] += 1
+        xy = self.positions()
+        near = np.flatnonzero(np.linalg.norm(xy - xy[sender], axis=1) <= cfg.range_m)
+        receivers = [int(h) for h in near if h != sender]
+        if not receivers:
+            return self._refuse(sender, "voice", topic, size, "no_receiver")
+        self._schedule(sender, "voice", topic, items, size, receivers, cfg.delay_cycles)
+        return True
+
+    def _schedule(self, sender, channel, topic, items, size, receivers, delay_cycles) -> None:
+        sent = float(self.env.now)
+        timeout = self.env.timeout(delay_cycles * self.dt)
+        timeout.callbacks.append(lambda _e: self._arrive(sender, channel, topic, items, size, receivers, sent))
+
+    def _arrive(self, sender, channel, topic, items, size, receivers, sent) -> None:
+        now = float(self.env.now)
+        p = self.dropout[channel]
+        heard = [r for r in receivers if not (p > 0 and self.rng.random() < p)]
+        for r in heard:
+            self.deliver(r, items, now)
+        self.delivered += 1
+        self.emit(
+            Message(
+                now,
+                int(now // self.dt),
+                sender,
+                -1,
+                channel,
+                topic,
+                size,
+                sent,
+                "delivered",
+                len(heard),
+                len(receivers) - len(heard),
+            )
+        )

@@ -1,0 +1,464 @@
+"""One simulation: a SimPy environment with one thin process per periodic concern.
+
+Cycle ``t`` starts at ``t × cycle_seconds``. At that instant the processes run in a fixed
+order — earthquake (cycle 1 only), fire, damage, score sampling — because SimPy resumes
+processes waiting on equal times in the order they were scheduled. Agents act between
+cycle starts (their first look is one second after the physics). The model emits typed
+events; recording sinks only observe them.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, replace
+from typing import Literal
+
+import numpy as np
+import simpy
+
+from rescue_des import events as ev
+from rescue_des import score as scoring
+from rescue_des.agents.world_api import AgentWorldAPI
+from rescue_des.city.load import load_city
+from rescue_des.city.prepared import PreparedCity, prepare_city
+from rescue_des.comms import Comms
+from rescue_des.hazards import collapse, fire, injury
+from rescue_des.result import RunResult
+from rescue_des.scenario import Scenario, ScriptEntry
+from rescue_des.seeding import run_generators
+from rescue_des.world import CIVILIAN, KIND_NAMES, Humans, Roads, make_humans
+
+Responders = Literal["all", "none"]
+PoliceMode = Literal["uniform", "expert", "belbic", "prl", "none"]
+HP_START = 10000
+
+
+@dataclass
+class LiveParams:
+    """Scenario values a script may change during a run (``set`` actions)."""
+
+    values: dict[str, float | int | bool | str]
+
+    def __getitem__(self, key: str):
+        return self.values[key]
+
+
+class Simulation(AgentWorldAPI):
+    """Builds the world and the processes of one run; ``run()`` executes it."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        seed: int | None = None,
+        cycles: int | None = None,
+        responders: Responders = "all",
+        police: PoliceMode | None = None,
+        prepared: PreparedCity | None = None,
+        coefficients: dict | None = None,
+        sinks: Iterable[ev.Sink] = (),
+        progress: Callable[[int, int], None] | None = None,
+    ) -> None:
+        self.scenario = scenario
+        self.seed = scenario.run.seed if seed is None else int(seed)
+        self.cycles = scenario.run.cycles if cycles is None else int(cycles)
+        self.dt = scenario.run.cycle_seconds
+        self.responders = responders
+        self.police_mode: PoliceMode = police or scenario.police.coefficients
+        self.progress = progress
+        self.rng = run_generators(self.seed)
+        self.bus = ev.EventBus()
+        for sink in sinks:
+            self.bus.subscribe(sink)
+        self.prepared = prepared or prepare_city(
+            load_city(scenario), scenario.police.free_police, seed=scenario.map.generate.seed
+        )
+        city = self.prepared.city
+        self.city = city
+        self.env = simpy.Environment()
+        self.live = LiveParams({key: _dotted(scenario, key) for key in _settable()})
+
+        # buildings
+        self.fire_params = fire.FireParams()
+        self.non_flammable = city.special_buildings()
+        self.fire_state = fire.init_fire(
+            city.building_ground_area,
+            city.building_floors,
+            city.building_material,
+            self.non_flammable,
+            self.fire_params,
+        )
+        self.fire_weights = fire.neighbour_weights(
+            city.building_xy, city.building_ground_area, city.building_perimeter, self.fire_params
+        )
+        self.wall_area = fire.wall_area(city.building_perimeter, city.building_floors, self.fire_params)
+        self.total_area = city.building_total_area
+        self.brokenness = np.zeros(city.n_buildings)
+        self.refuge_mask = np.zeros(city.n_buildings, bool)
+        self.refuge_mask[city.refuges] = True
+
+        # roads and people
+        self.roads = Roads(city.road_width.astype(float), city.road_length.astype(float))
+        self.roads.passage_width = scenario.disaster.passage_width
+        self.humans: Humans = make_humans(self.prepared)
+        self.damage = injury.DamageState.new(self.humans.n, hp=HP_START)
+        self.alive = np.ones(self.humans.n, bool)
+        self.is_civilian = self.humans.kind == CIVILIAN
+        self.blocked_start = 0
+        self.samples: list[ev.ScoreSample] = []
+        self.agents: list = []
+        self.learners: dict = {}
+        self.coefficients_in = coefficients
+        self.carrying: dict[int, int] = {}
+        self._passable_cache: np.ndarray | None = None
+        self._occupants: dict[int, list[int]] | None = None
+        self.refuge_nodes = np.unique(city.building_entrance[city.refuges]).astype(np.int64)
+        self.refuge_node_distance = (
+            self.prepared.graph.distances(self.refuge_nodes).reshape(len(self.refuge_nodes), -1)
+            if len(self.refuge_nodes)
+            else np.zeros((0, city.n_nodes))
+        )
+        self.hydrant_nodes = np.unique(city.road_head[city.hydrants]).astype(np.int64)
+        beds = city.refuge_beds if city.refuge_beds is not None else np.full(len(city.refuges), -1)
+        self.refuge_capacity = {int(r): int(b) for r, b in zip(city.refuges, beds, strict=True)}
+        self.by_human: dict = {}
+        self.police: list = []
+        self.n_agents = 0
+        self.cleared_log: list[tuple[float, int, int, int]] = []  # (time, police, path, requesters)
+        self.comms = Comms(
+            self.env,
+            scenario.comms,
+            self.dt,
+            self.rng["comms"],
+            self.emit,
+            self._deliver,
+            lambda: self.humans.xy_at(self.now),
+            lambda: np.fromiter(self.by_human_agents(), dtype=np.int64),
+        )
+
+        for process in (self._earthquake, self._fire, self._damage, self._score):
+            self.env.process(process())
+        for entry in scenario.script:
+            self.env.process(self._scripted(entry))
+        if responders == "all":
+            from rescue_des.agents.population import start_agents
+
+            start_agents(self)
+
+    # ---- responders' shared services ----------------------------------------------------
+    def by_human_agents(self):
+        return (a.h for a in self.agents if self.alive[a.h])
+
+    def _deliver(self, receiver: int, items, t: float) -> None:
+        agent = self.by_human.get(receiver)
+        if agent is not None and self.alive[receiver]:
+            agent.hear(items, t)
+
+    def path_counts(self, belief) -> np.ndarray:
+        from rescue_des.agents.population import path_counts
+
+        return path_counts(self, belief)
+
+    def note_path_cleared(self, police, path: int, requesters: set[int]) -> None:
+        self.cleared_log.append((self.now, police.index, path, len(requesters)))
+        update = police.learner.on_cleared(police, path, self.path_reward(path, requesters))
+        police.emit_learning(update)
+
+    def path_reward(self, path: int, requesters: set[int]) -> float:
+        """Reward of an opened path: its requesters, plus the locked agents it frees (SPEC §11)."""
+        return float(len(requesters))
+
+    # ---- time -------------------------------------------------------------------------
+    @property
+    def now(self) -> float:
+        return float(self.env.now)
+
+    @property
+    def cycle(self) -> int:
+        return int(self.env.now // self.dt)
+
+    def emit(self, event: ev.Event) -> None:
+        self.bus.emit(event)
+
+    # ---- periodic physics ---------------------------------------------------------------
+    def _earthquake(self):
+        yield self.env.timeout(1 * self.dt)
+        intensity = self.scenario.disaster.intensity
+        rng = self.rng["earthquake"]
+        city = self.city
+        damage_class, self.brokenness = collapse.draw_damage(city.building_material, intensity, rng)
+        if city.initial_block_width is not None and self.scenario.map.use_map_blockades:
+            self.roads.set_blocks(city.initial_block_width)
+        else:
+            self.roads.set_blocks(*self.collapse_blockades(self.brokenness, rng))
+        self.roads_changed()
+        self.blocked_start = int(np.count_nonzero(~self.roads.passable()))
+        inside = self.humans.building >= 0
+        idx = np.flatnonzero(inside)
+        b = self.humans.building[idx]
+        mat, brk = city.building_material[b], self.brokenness[b]
+        buried = collapse.buriedness(mat, brk, rng).astype(float)
+        buried[self.refuge_mask[b]] = 0.0
+        self.humans.buried[idx] = buried
+        d0 = collapse.initial_injury(mat, brk, self.humans.kind[idx] != CIVILIAN, rng)
+        d0[self.refuge_mask[b]] = 0.0
+        collapse_damage = self.damage.collapse.copy()
+        collapse_damage[idx] += d0
+        self.damage = replace(self.damage, collapse=collapse_damage)
+        self.emit(
+            ev.Earthquake(
+                self.now,
+                self.cycle,
+                intensity=intensity,
+                damaged_buildings=int(np.count_nonzero(damage_class > 0)),
+                blocked_roads=self.blocked_start,
+                buried_humans=int(np.count_nonzero(self.humans.buried > 0)),
+                brokenness=self.brokenness.copy(),
+            )
+        )
+
+    def collapse_blockades(self, brokenness: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        city = self.city
+        return collapse.blockades_with_length(
+            city.road_head,
+            city.road_tail,
+            city.road_width,
+            city.node_xy,
+            city.building_xy,
+            city.building_entrance,
+            city.building_floors,
+            brokenness,
+            rng,
+            facing=np.sqrt(city.building_ground_area),
+            road_length=city.road_length,
+        )
+
+    def _fire(self):
+        yield self.env.timeout(1 * self.dt)
+        points = self.city.population.fire_points
+        if len(points):
+            self.ignite(points, "fire_point")
+        while True:
+            rate = float(self.live["disaster.random_ignition_rate"])
+            if rate > 0:
+                rng = self.rng["ignitions"]
+                k = int(rng.poisson(rate))
+                if k:
+                    candidates = np.flatnonzero((self.fire_state.fieryness == 0) & ~self.non_flammable)
+                    if len(candidates):
+                        self.ignite(rng.choice(candidates, size=min(k, len(candidates)), replace=False), "random")
+            self.fire_state = fire.step(
+                self.fire_state, self.fire_weights, self.wall_area, self.fire_params, self.rng["fire"]
+            )
+            yield self.env.timeout(self.dt)
+
+    def burning_mask(self) -> np.ndarray:
+        f = self.fire_state.fieryness
+        return (f >= fire.BURNING_HEAVY) & (f <= fire.BURNING_LITTLE)
+
+    def ignite(self, buildings: np.ndarray, cause: str) -> None:
+        buildings = np.asarray(buildings, dtype=np.int64)
+        buildings = buildings[~self.non_flammable[buildings]]
+        if len(buildings) == 0:
+            return
+        self.fire_state = fire.ignite(self.fire_state, buildings, self.fire_params)
+        self.emit(ev.Ignition(self.now, self.cycle, buildings=tuple(int(b) for b in buildings), cause=cause))
+
+    def _damage(self):
+        yield self.env.timeout(1 * self.dt)
+        while True:
+            h = self.humans
+            inside = h.building >= 0
+            in_refuge = inside & self.refuge_mask[np.maximum(h.building, 0)]
+            burning = self.burning_mask()
+            in_burning = inside & burning[np.maximum(h.building, 0)]
+            self.damage = injury.step_damage(
+                self.damage, in_refuge, in_burning, h.buried > 0, self.rng["injury"], injury.InjuryParams()
+            )
+            died = self.alive & (self.damage.hp <= 0)
+            for k in np.flatnonzero(died):
+                cause = "fire" if in_burning[k] else ("buried" if h.buried[k] > 0 else "injury")
+                self.emit(
+                    ev.HumanDied(self.now, self.cycle, human=int(k), kind_of_human=KIND_NAMES[h.kind[k]], cause=cause)
+                )
+            self.alive &= ~died
+            yield self.env.timeout(self.dt)
+
+    def _score(self):
+        yield self.env.timeout(1 * self.dt)
+        while True:
+            self.sample_score()
+            if self.progress:
+                self.progress(self.cycle, self.cycles)
+            yield self.env.timeout(self.dt)
+
+    def sample_score(self) -> ev.ScoreSample:
+        counted = self.is_civilian if self.scenario.disaster.civilians_only_score else np.ones(self.humans.n, bool)
+        hp = np.where(self.alive, self.damage.hp, 0)
+        legacy = scoring.legacy_score(
+            self.alive[counted],
+            hp[counted],
+            float(HP_START * np.count_nonzero(counted)),
+            self.fire_state.fieryness,
+            self.total_area,
+            float(self.total_area.sum()),
+        )
+        civ = self.is_civilian
+        rsl = scoring.rsl21_score(self.alive[civ], hp[civ])
+        fier = self.fire_state.fieryness
+        passable = self.roads.passable()
+        sample = ev.ScoreSample(
+            self.now,
+            self.cycle,
+            score=float(legacy["score"]),
+            score_rsl21=float(rsl),
+            humans_alive=int(np.count_nonzero(self.alive)),
+            civilians_alive=int(np.count_nonzero(self.alive & civ)),
+            hp_ratio=float(legacy["hp_ratio"]),
+            building_ratio=float(legacy["building_ratio"]),
+            burning_buildings=int(np.count_nonzero((fier >= 1) & (fier <= 3))),
+            burnt_buildings=int(np.count_nonzero(fier == 8)),
+            blocked_roads=int(np.count_nonzero(~passable)),
+        )
+        self.samples.append(sample)
+        self.emit(
+            ev.CycleState(
+                self.now,
+                self.cycle,
+                fieryness=fier.astype(np.int8).copy(),
+                temperature=fire.temperature(self.fire_state).astype(np.float32),
+                block_width=self.roads.block.copy(),
+                human_xy=self.humans.xy_at(self.now),
+                human_hp=hp.astype(np.int32),
+                human_buried=self.humans.buried.copy(),
+            )
+        )
+        self.emit(sample)
+        return sample
+
+    # ---- scripts ------------------------------------------------------------------------
+    def _scripted(self, entry: ScriptEntry):
+        at = entry.at if entry.at is not None else entry.cycle * self.dt
+        # just after the physics of that instant, so the action is seen in the next sample
+        yield self.env.timeout(at + 0.5 if entry.cycle is not None else at)
+        detail = self.apply_script(entry)
+        self.emit(ev.ScriptFired(self.now, self.cycle, action=entry.action, detail=detail))
+
+    def apply_script(self, entry: ScriptEntry) -> dict:
+        city = self.city
+        if entry.action == "ignite":
+            bad = [b for b in entry.buildings if b >= city.n_buildings]
+            if bad:
+                return {"error": f"building index {bad[0]} out of range 0..{city.n_buildings - 1}"}
+            self.ignite(np.asarray(entry.buildings), "script")
+            return {"buildings": list(entry.buildings)}
+        if entry.action == "block":
+            roads = np.asarray([r for r in entry.roads if r < city.n_roads], dtype=np.int64)
+            extra = np.zeros(city.n_roads)
+            extra[roads] = city.road_width[roads] if entry.width is None else entry.width
+            newly = self.roads.add_blocks(extra)
+            self.roads_changed()
+            return {"roads": roads.tolist(), "newly_impassable": int(newly.sum())}
+        if entry.action == "aftershock":
+            centre = np.asarray(entry.center) if entry.center is not None else city.node_xy.mean(axis=0)
+            radius = entry.radius if entry.radius is not None else np.inf
+            inside = np.linalg.norm(city.building_xy - centre, axis=1) <= radius
+            cls, brk = collapse.draw_damage(city.building_material, float(entry.intensity), self.rng["script"])
+            brk = np.where(inside, brk, 0.0)
+            self.brokenness = np.maximum(self.brokenness, brk)
+            newly = self.roads.add_blocks(*self.collapse_blockades(brk, self.rng["script"]))
+            self.roads_changed()
+            damaged = int(np.count_nonzero((cls > 0) & inside))
+            self.emit(
+                ev.Aftershock(
+                    self.now,
+                    self.cycle,
+                    intensity=float(entry.intensity),
+                    damaged_buildings=damaged,
+                    new_blocked_roads=int(newly.sum()),
+                )
+            )
+            return {"damaged_buildings": damaged, "newly_impassable": int(newly.sum())}
+        if entry.action in ("channel_down", "channel_up"):
+            self.comms.set_up(entry.channel, entry.action == "channel_up")
+            return {"channel": entry.channel, "up": entry.action == "channel_up"}
+        if entry.action == "set":
+            self.live.values[entry.key] = entry.value
+            if entry.key == "disaster.passage_width":
+                self.roads.passage_width = float(entry.value)
+                self.roads_changed()
+            elif entry.key == "comms.voice.dropout":
+                self.comms.dropout["voice"] = float(entry.value)
+            elif entry.key == "comms.radio.dropout":
+                self.comms.dropout["radio"] = float(entry.value)
+            elif entry.key == "comms.radio.failure":
+                self.comms.failure = float(entry.value)
+            elif entry.key == "comms.radio.budget_bytes":
+                self.comms.budget = int(entry.value)
+            return {"key": entry.key, "value": entry.value}
+        raise AssertionError(entry.action)
+
+    # ---- the run ------------------------------------------------------------------------
+    def run(self) -> RunResult:
+        start = time.perf_counter()
+        self.env.run(until=self.cycles * self.dt + 1.0)
+        wall = time.perf_counter() - start
+        return self._result(wall)
+
+    def _result(self, wall: float) -> RunResult:
+        last = self.samples[-1]
+        counts = dict(self.bus.counts)
+        messages = counts.get("Message", 0)
+        return RunResult(
+            scenario=self.scenario.name,
+            seed=self.seed,
+            cycles=self.cycles,
+            score=round(last.score, 6),
+            score_rsl21=round(last.score_rsl21, 6),
+            humans_alive=last.humans_alive,
+            civilians_alive=last.civilians_alive,
+            hp_ratio=round(last.hp_ratio, 6),
+            building_ratio=round(last.building_ratio, 6),
+            burnt_buildings=last.burnt_buildings,
+            burning_buildings=last.burning_buildings,
+            blocked_roads_start=self.blocked_start,
+            blocked_roads_end=last.blocked_roads,
+            decisions=counts.get("Decision", 0),
+            coefficient_updates=counts.get("CoefficientUpdate", 0),
+            messages=messages,
+            messages_delivered=self.comms.delivered,
+            events=self.bus.total,
+            wall_s=round(wall, 4),
+            digest=self.bus.digest(),
+            responders=self.responders,
+            police=self.police_mode if self.responders == "all" else "none",
+            civilians=int(np.count_nonzero(self.is_civilian)),
+            event_counts=counts,
+            score_series=[s.score for s in self.samples],
+            civilians_alive_series=[s.civilians_alive for s in self.samples],
+            burnt_series=[s.burnt_buildings for s in self.samples],
+            burning_series=[s.burning_buildings for s in self.samples],
+            blocked_series=[s.blocked_roads for s in self.samples],
+            coefficients=self.export_coefficients(),
+        )
+
+    def export_coefficients(self) -> dict | None:
+        return None
+
+
+def _settable() -> list[str]:
+    from rescue_des.scenario import SETTABLE_KEYS
+
+    return sorted(SETTABLE_KEYS)
+
+
+def _dotted(scenario: Scenario, key: str):
+    node = scenario
+    for part in key.split("."):
+        node = getattr(node, part)
+    return node
+
+
+def run(scenario: Scenario, seed: int | None = None, **kwargs) -> RunResult:
+    """Run one simulation; keyword arguments as ``Simulation``."""
+    return Simulation(scenario, seed=seed, **kwargs).run()

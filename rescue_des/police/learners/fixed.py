@@ -1,0 +1,50 @@
+"""The two fixed coefficient sets: ``uniform`` (every αᵢ = 1, the papers' "α = 1") and ``expert``.
+
+``expert`` stands in for the MRL team's hand-tuned agent. Its values, in FEATURE_NAMES order,
+and why:
+- self_distance 1.5: a near path is cheap to reach, so clearing it wastes less time;
+- refuge_distance 1.0: roads near refuges carry the rescued and the walking civilians;
+- fire_distance 2.0: fires spread when fire brigades are late, and they grow fastest early;
+- ambulances 2.5 and fire_brigades 2.5: a locked responder is idle capacity until freed;
+- police 1.0: a buried police is rare and can clear nothing until rescued;
+- civilians 1.5: locked or buried civilians die without access, but one per path at most;
+- requests 3.0: a request is direct evidence that someone is stuck on that road.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rescue_des.police.features import N_FEATURES
+
+EXPERT_ALPHA = (1.5, 1.0, 2.0, 2.5, 2.5, 1.0, 1.5, 3.0)
+
+
+@dataclass
+class FixedCoefficients:
+    """α that never changes; the learner interface with no-op updates."""
+
+    method: str
+    alpha: np.ndarray = field(default_factory=lambda: np.ones(N_FEATURES))
+
+    def on_decision(self, features: np.ndarray, chosen: int, value: float, cycle: int) -> None:
+        """Fixed sets do not learn."""
+
+    def on_cycle(self, police, cycle: int) -> dict | None:
+        return None
+
+    def on_cleared(self, police, path: int, reward: float) -> dict | None:
+        return None
+
+    def state(self) -> dict:
+        return {"method": self.method, "alpha": self.alpha.tolist()}
+
+
+def uniform() -> FixedCoefficients:
+    return FixedCoefficients("uniform", np.ones(N_FEATURES))
+
+
+def expert() -> FixedCoefficients:
+    return FixedCoefficients("expert", np.asarray(EXPERT_ALPHA, dtype=float))
