@@ -41,6 +41,113 @@ def _prepared_from(target: Path | None):
     return scenario, prepared, city.initial_block_width
 
 
+def _progress_bar(total: int, enabled: bool):
+    """A rich progress bar on a terminal (stderr), nothing otherwise; returns (callback, stop)."""
+    if not enabled or not sys.stderr.isatty():
+        return None, lambda: None
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    bar = Progress(TextColumn("cycle {task.completed}/{task.total}"), BarColumn(), TimeElapsedColumn(), transient=True)
+    task = bar.add_task("run", total=total)
+    bar.start()
+    return (lambda cycle, _total: bar.update(task, completed=cycle)), bar.stop
+
+
+@app.command("run")
+def run_cmd(
+    scenario: Annotated[Path | None, typer.Argument(help="Scenario .toml (default: the embedded Virtual City)")] = None,
+    seed: Annotated[int | None, typer.Option(help="Run seed (default: the scenario's [run] seed).")] = None,
+    cycles: Annotated[int | None, typer.Option(help="Cycles to simulate (default: the scenario's).")] = None,
+    responders: Annotated[str, typer.Option(help="all | none (nobody responds: the baseline).")] = "all",
+    police: Annotated[
+        str | None, typer.Option(help="uniform | expert | belbic | prl | none (default: the scenario's).")
+    ] = None,
+    coefficients: Annotated[
+        Path | None, typer.Option(help="α store (JSON): loaded at the start if it exists, saved at the end.")
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    rerun: Annotated[Path | None, typer.Option("--rerun", help="Write the Rerun recording here.")] = None,
+    mcap: Annotated[Path | None, typer.Option("--mcap", help="Write the MCAP recording here.")] = None,
+    no_record: Annotated[bool, typer.Option("--no-record", help="Write no recording.")] = False,
+) -> None:
+    """Run one simulation and print its score (a table, or --json)."""
+    from rescue_des.errors import ScenarioError
+    from rescue_des.runner import default_recording_paths, run
+    from rescue_des.scenario import load_scenario
+
+    if responders not in ("all", "none"):
+        raise ScenarioError(f"--responders: expected 'all' or 'none', got {responders!r}")
+    if police is not None and police not in ("uniform", "expert", "belbic", "prl", "none"):
+        raise ScenarioError(f"--police: expected uniform, expert, belbic, prl or none, got {police!r}")
+    if cycles is not None and cycles < 1:
+        raise ScenarioError(f"--cycles: expected a positive number of cycles, got {cycles}")
+    if seed is not None and seed < 0:
+        raise ScenarioError(f"--seed: expected a seed >= 0, got {seed}")
+    scen = load_scenario(scenario)
+    run_seed = scen.run.seed if seed is None else seed
+    method = police or scen.police.coefficients
+    stored = None
+    if coefficients is not None and coefficients.exists():
+        from rescue_des.police.coefficients import check_method, load_coefficients
+
+        stored = load_coefficients(coefficients)
+        check_method(stored, method, coefficients)
+    rrd_path, mcap_path = (None, None)
+    if not no_record:
+        default_rrd, default_mcap = default_recording_paths(scen, run_seed)
+        want_rrd = rerun is not None or (mcap is None and scen.recording.rerun)
+        want_mcap = mcap is not None or (rerun is None and scen.recording.mcap)
+        rrd_path = (rerun or default_rrd) if want_rrd else None
+        mcap_path = (mcap or default_mcap) if want_mcap else None
+    total = cycles or scen.run.cycles
+    progress, stop = _progress_bar(total, not as_json)
+    try:
+        result = run(
+            scen,
+            seed=run_seed,
+            cycles=cycles,
+            responders=responders,
+            police=method,
+            coefficients=stored,
+            rerun=rrd_path,
+            mcap=mcap_path,
+            progress=progress,
+        )
+    finally:
+        stop()
+    if coefficients is not None and result.coefficients is not None:
+        from rescue_des.police.coefficients import save_coefficients
+
+        save_coefficients(coefficients, result.coefficients)
+    if as_json:
+        print(json.dumps(result.to_dict()))
+        return
+    _print_result(result)
+
+
+def _print_result(result) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"{result.scenario} · seed {result.seed} · police {result.police}", show_header=False)
+    rows = [
+        ("score (legacy)", f"{result.score:.2f}"),
+        ("score (RSL21)", f"{result.score_rsl21:.2f}"),
+        ("civilians alive", f"{result.civilians_alive} / {result.civilians}"),
+        ("humans alive", str(result.humans_alive)),
+        ("burnt buildings", str(result.burnt_buildings)),
+        ("blocked roads start → end", f"{result.blocked_roads_start} → {result.blocked_roads_end}"),
+        ("decisions / α updates", f"{result.decisions} / {result.coefficient_updates}"),
+        ("messages", str(result.messages)),
+        ("cycles", str(result.cycles)),
+        ("wall time", f"{result.wall_s:.2f} s"),
+    ]
+    rows += [(f"recording ({k})", v) for k, v in result.recordings.items()]
+    for key, value in rows:
+        table.add_row(key, value)
+    Console().print(table)
+
+
 @map_app.command("info")
 def map_info_cmd(
     target: Annotated[Path | None, typer.Argument(help="Scenario .toml or map folder (default: embedded city)")] = None,

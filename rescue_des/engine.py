@@ -93,6 +93,7 @@ class Simulation(AgentWorldAPI):
         )
         self.wall_area = fire.wall_area(city.building_perimeter, city.building_floors, self.fire_params)
         self.total_area = city.building_total_area
+        self.fieryness_weight = scoring.FIERYNESS_WEIGHT
         self.brokenness = np.zeros(city.n_buildings)
         self.refuge_mask = np.zeros(city.n_buildings, bool)
         self.refuge_mask[city.refuges] = True
@@ -125,6 +126,7 @@ class Simulation(AgentWorldAPI):
         self.police: list = []
         self.n_agents = 0
         self.cleared_log: list[tuple[float, int, int, int]] = []  # (time, police, path, requesters)
+        self.road_walkers: dict[int, list[tuple[float, int]]] = {}  # road → (time, human) of every pass
         self.comms = Comms(
             self.env,
             scenario.comms,
@@ -160,13 +162,32 @@ class Simulation(AgentWorldAPI):
         return path_counts(self, belief)
 
     def note_path_cleared(self, police, path: int, requesters: set[int]) -> None:
+        """A police opened a path; its reward is settled later, when the traffic it let through is known."""
         self.cleared_log.append((self.now, police.index, path, len(requesters)))
-        update = police.learner.on_cleared(police, path, self.path_reward(path, requesters))
-        police.emit_learning(update)
+        police.pending_rewards.append((self.now, path, frozenset(requesters)))
 
-    def path_reward(self, path: int, requesters: set[int]) -> float:
-        """Reward of an opened path: its requesters, plus the locked agents it frees (SPEC §11)."""
-        return float(len(requesters))
+    def settle_rewards(self, police) -> None:
+        """Give the police's learner the reward of every path it opened since its last decision."""
+        pending, police.pending_rewards = police.pending_rewards, []
+        for t_clear, path, requesters in pending:
+            reward, parts = self.path_reward(path, t_clear, requesters)
+            police.emit_learning(police.learner.on_cleared(police, path, reward, parts))
+
+    def path_reward(self, path: int, since: float, requesters: frozenset[int]) -> tuple[float, dict]:
+        """Positive reward of an opened path (SPEC §11): the agents that had requested it, the
+        agents that passed through it since it was opened, and half a point per civilian."""
+        roads = self.prepared.paths.members(path)
+        passed: set[int] = set()
+        for r in roads.tolist():
+            passed.update(h for t, h in self.road_walkers.get(r, ()) if t >= since)
+        agents = {h for h in passed if self.humans.kind[h] != CIVILIAN}
+        civilians = passed - agents
+        parts = {
+            "requesters": float(len(requesters)),
+            "agents_passed": float(len(agents)),
+            "civilians_passed": float(len(civilians)),
+        }
+        return parts["requesters"] + parts["agents_passed"] + 0.5 * parts["civilians_passed"], parts
 
     # ---- time -------------------------------------------------------------------------
     @property
@@ -402,8 +423,15 @@ class Simulation(AgentWorldAPI):
     def run(self) -> RunResult:
         start = time.perf_counter()
         self.env.run(until=self.cycles * self.dt + 1.0)
+        self.finish_learning()
         wall = time.perf_counter() - start
         return self._result(wall)
+
+    def finish_learning(self) -> None:
+        """At the end of a run every pending reward is settled, so no opened path goes unpaid."""
+        for police in self.police:
+            if hasattr(police, "pending_rewards"):
+                self.settle_rewards(police)
 
     def _result(self, wall: float) -> RunResult:
         last = self.samples[-1]
@@ -443,7 +471,10 @@ class Simulation(AgentWorldAPI):
         )
 
     def export_coefficients(self) -> dict | None:
-        return None
+        """α and learner state of every police, keyed by police index (the coefficient store's body)."""
+        if not self.police:
+            return None
+        return {"method": self.police_mode, "police": {str(p.index): p.learner.state() for p in self.police}}
 
 
 def _settable() -> list[str]:

@@ -205,6 +205,7 @@ class Agent:
         nxt = tail if self.node == head else head
         duration = float(sim.city.road_length[road]) / self.speed
         sim.humans.start_move(self.h, sim.city.node_xy[nxt], sim.now, sim.now + duration)
+        sim.road_walkers.setdefault(road, []).append((sim.now, self.h))
         yield sim.env.timeout(duration)
         sim.humans.node[self.h] = nxt
         self._advance_route(road)

@@ -37,6 +37,23 @@ class PoliceForce(Agent):
         self.worthless = False
         self.cleared_paths = 0
         self.decisions = 0
+        self.pending_rewards: list[tuple[float, int, frozenset[int]]] = []
+        self.reports_by_cycle: dict[int, int] = {}  # cycle → blockades reported to this police
+
+    def blockade_reports(self, cycle: int) -> int:
+        """Cr of the BELBIC paper: blockades other agents reported in that cycle."""
+        return self.reports_by_cycle.get(cycle, 0)
+
+    def own_score(self) -> float:
+        """The police's estimate of the legacy score from its belief alone (BELBIC's "Score"):
+        everyone not known dead counts as alive, and known burnt or burning buildings as lost."""
+        sim, b = self.sim, self.belief
+        humans = sim.humans.n
+        alive = humans - len(b.dead)
+        weight = np.where(b.fieryness < 0, 1.0, sim.fieryness_weight[np.maximum(b.fieryness, 0)])
+        area = sim.total_area
+        ratio = float((weight * area).sum() / max(area.sum(), 1e-9))
+        return (alive + alive / max(humans, 1)) * ratio**0.5
 
     @property
     def free(self) -> bool:
@@ -103,6 +120,10 @@ class PoliceForce(Agent):
         return int(cand[k])
 
     def on_heard(self, items) -> None:
+        blockades = sum(1 for it in items if it.topic in ("blockade", "clear_request", "locked"))
+        if blockades:
+            c = self.sim.cycle
+            self.reports_by_cycle[c] = self.reports_by_cycle.get(c, 0) + blockades
         if self.target is None:
             return
         roads = self.sim.prepared.paths.members(self.target)
@@ -112,6 +133,7 @@ class PoliceForce(Agent):
     # ---- acting ---------------------------------------------------------------------------
     def live(self) -> Generator:
         self.emit_learning(self.learner.on_cycle(self, self.sim.cycle))
+        self.sim.settle_rewards(self)
         path = self.decide()
         if path is None:
             yield from self.explore(self.territory_nodes())

@@ -35,11 +35,14 @@ class FixedCoefficients:
     def on_cycle(self, police, cycle: int) -> dict | None:
         return None
 
-    def on_cleared(self, police, path: int, reward: float) -> dict | None:
+    def on_cleared(self, police, path: int, reward: float, parts: dict | None = None) -> dict | None:
         return None
 
     def state(self) -> dict:
         return {"method": self.method, "alpha": self.alpha.tolist()}
+
+    def load(self, stored: dict) -> None:
+        """Fixed sets keep their own α whatever was stored."""
 
 
 def uniform() -> FixedCoefficients:

@@ -1,0 +1,150 @@
+"""The MCAP sink: JSON messages on six channels, ZSTD chunks, readable even when cut short.
+
+Channels (schema name in brackets, see ``schemas``): ``/decision`` [rescue_des.Decision],
+``/coefficients`` [rescue_des.CoefficientUpdate], ``/score`` [rescue_des.ScoreSample],
+``/events`` [rescue_des.Event] (every other kind, with ``kind``; a CycleState as its summary),
+``/messages`` [rescue_des.Message], ``/log`` [foxglove.Log] (one line per narrative event).
+
+``log_time`` = ``publish_time`` = ``EPOCH_NS`` + simulated seconds × 1e9. A metadata record
+``rescue_des`` carries scenario, seed, version and cycles at the start; one named
+``rescue_des.end`` says at ``close`` whether the run completed.
+
+The file is written in place, not renamed at the end: chunks are small (``chunk_size``) and
+the writer flushes every ``flush_cycles`` cycles, so a run killed mid-way leaves a truncated but
+readable MCAP (``mcap_read.read_mcap`` reads it and says it is partial).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+from mcap.well_known import SchemaEncoding
+from mcap.writer import CompressionType, Writer
+
+from rescue_des import events as ev
+from rescue_des.city.prepared import PreparedCity
+from rescue_des.hazards.collapse import PASSAGE_WIDTH
+from rescue_des.record import schemas
+from rescue_des.record.describe import FOXGLOVE_LEVEL, cycle_summary, describe
+from rescue_des.record.sink import EPOCH_NS, check_meta
+
+CHUNK_SIZE = 256 * 1024
+
+
+def _finite(v):
+    """NaN and ±inf become None (JSON has no such numbers); everything else unchanged."""
+    if isinstance(v, float):
+        return v if math.isfinite(v) else None
+    if isinstance(v, list):
+        return [_finite(x) for x in v]
+    if isinstance(v, dict):
+        return {k: _finite(x) for k, x in v.items()}
+    return v
+
+
+def dumps(payload: dict) -> bytes:
+    try:
+        text = json.dumps(payload, separators=(",", ":"), allow_nan=False)
+    except ValueError:
+        text = json.dumps(_finite(payload), separators=(",", ":"), allow_nan=False)
+    return text.encode()
+
+
+def log_time(seconds: float) -> int:
+    return EPOCH_NS + round(seconds * 1e9)
+
+
+class McapSink:
+    def __init__(self, path: str | Path, *, chunk_size: int = CHUNK_SIZE, flush_cycles: int = 10) -> None:
+        self.path = Path(path)
+        self.chunk_size = chunk_size
+        self.flush_cycles = flush_cycles
+        self._writer: Writer | None = None
+        self._file = None
+        self.counts: dict[str, int] = {}
+
+    # ---- framing --------------------------------------------------------------------------
+    def start(self, meta: dict, prepared: PreparedCity, human_kind: np.ndarray, police_humans: np.ndarray) -> None:
+        check_meta(meta)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._file = open(self.path, "wb")  # noqa: SIM115 - lives until close()
+        w = Writer(self._file, chunk_size=self.chunk_size, compression=CompressionType.ZSTD)
+        w.start(profile="", library=f"rescue_des {meta['version']}")
+        self._channel: dict[str, int] = {}
+        self._seq: dict[str, int] = {}
+        for topic in schemas.CHANNELS:
+            sid = w.register_schema(schemas.schema_name(topic), SchemaEncoding.JSONSchema, schemas.schema_bytes(topic))
+            self._channel[topic] = w.register_channel(topic, "json", sid)
+            self._seq[topic] = 0
+        city = prepared.city
+        w.add_metadata(
+            "rescue_des",
+            {
+                "scenario": str(meta["name"]),
+                "seed": str(meta["seed"]),
+                "version": str(meta["version"]),
+                "cycles": str(meta["cycles"]),
+                "cycle_seconds": str(meta["cycle_seconds"]),
+                "epoch_ns": str(EPOCH_NS),
+                "city": city.name,
+                "buildings": str(city.n_buildings),
+                "roads": str(city.n_roads),
+                "humans": str(len(human_kind)),
+                "police": str(len(police_humans)),
+                "scenario_json": json.dumps(meta["scenario"], sort_keys=True, default=str),
+            },
+        )
+        self._writer = w
+        self._file.flush()
+        scenario = meta.get("scenario") or {}
+        self._passage = float((scenario.get("disaster") or {}).get("passage_width", PASSAGE_WIDTH))
+        self._road_width = np.asarray(city.road_width, float)
+        self._last_flush_cycle = 0
+        self.counts = {}
+
+    def close(self, complete: bool) -> None:
+        if self._writer is None:
+            return
+        self._writer.add_metadata(
+            "rescue_des.end",
+            {"complete": "true" if complete else "false", "messages": json.dumps(self.counts, sort_keys=True)},
+        )
+        self._writer.finish()
+        self._file.close()
+        self._writer = None
+
+    # ---- events ---------------------------------------------------------------------------
+    def _write(self, topic: str, t: float, payload: dict) -> None:
+        stamp = log_time(t)
+        self._writer.add_message(self._channel[topic], stamp, dumps(payload), stamp, sequence=self._seq[topic])
+        self._seq[topic] += 1
+        self.counts[topic] = self.counts.get(topic, 0) + 1
+
+    def __call__(self, event: ev.Event) -> None:
+        if self._writer is None:
+            raise RuntimeError("McapSink got an event before start() (or after close())")
+        if isinstance(event, ev.CycleState):
+            self._write("/events", event.time, cycle_summary(event, self._road_width, self._passage))
+            if event.cycle - self._last_flush_cycle >= self.flush_cycles:
+                self._writer.flush()  # ends the chunk: a kill now loses at most flush_cycles cycles
+                self._last_flush_cycle = event.cycle
+            return
+        self._write(schemas.TOPIC_OF_KIND.get(event.kind, "/events"), event.time, event.to_dict())
+        line = describe(event)
+        if line is not None:
+            stamp = log_time(event.time)
+            self._write(
+                "/log",
+                event.time,
+                {
+                    "timestamp": {"sec": stamp // 1_000_000_000, "nsec": stamp % 1_000_000_000},
+                    "level": FOXGLOVE_LEVEL[line.level],
+                    "message": line.text,
+                    "name": f"rescue_des/{line.source}",
+                    "file": "",
+                    "line": 0,
+                },
+            )

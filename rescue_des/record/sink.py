@@ -1,0 +1,114 @@
+"""What every recording sink does: ``start`` once, ``__call__`` per event in order, ``close`` at the end.
+
+The engine's bus calls a sink like a function (``events.Sink``); the two other methods frame a
+run. ``meta`` is a plain dict (see ``make_meta``) so that sinks never import the scenario model::
+
+    sinks = MultiSink([RerunSink("run.rrd"), McapSink("run.mcap")])
+    sim = Simulation(scenario, seed, sinks=[sinks])
+    police_humans = np.flatnonzero(sim.humans.kind == POLICE_FORCE)  # police i is human police_humans[i]
+    sinks.start(make_meta(scenario, sim.seed, sim.cycles), sim.prepared, sim.humans.kind, police_humans)
+    complete = False
+    try:
+        result = sim.run()
+        complete = True
+    finally:
+        sinks.close(complete)
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import uuid
+from collections.abc import Iterable
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+import rescue_des
+from rescue_des.city.prepared import PreparedCity
+from rescue_des.events import Event
+
+#: the eight path characteristics, in ``Decision.alpha`` / ``features`` order (as police/features.py)
+FEATURE_NAMES = (
+    "self_distance",
+    "refuge_distance",
+    "fire_distance",
+    "ambulances",
+    "fire_brigades",
+    "police",
+    "civilians",
+    "requests",
+)
+#: short labels per human kind (world.KIND_NAMES order), e.g. "PF 3"
+KIND_LABELS = ("CIV", "FB", "PF", "AT")
+#: simulated time zero in both recordings: 2026-01-01T00:00:00Z, so tools do not show 1970
+EPOCH_NS = 1_767_225_600 * 1_000_000_000
+META_KEYS = ("name", "seed", "version", "cycles", "cycle_seconds", "scenario")
+
+
+@runtime_checkable
+class RecordingSink(Protocol):
+    def start(self, meta: dict, prepared: PreparedCity, human_kind: np.ndarray, police_humans: np.ndarray) -> None:
+        """Once, before the first event: run metadata, the static city, who is who.
+
+        ``human_kind`` (H,) is each human's kind (world.CIVILIAN ...); ``police_humans`` (n_police,)
+        the human index of each police, so that ``police_humans[d.police_index] == d.agent``.
+        """
+
+    def __call__(self, event: Event) -> None:
+        """Every event, in emission order."""
+
+    def close(self, complete: bool) -> None:
+        """Once, at the end; ``complete`` is False when the run stopped early (error, interrupt)."""
+
+
+def make_meta(scenario: Any, seed: int, cycles: int | None = None) -> dict:
+    """The ``meta`` dict from a ``rescue_des.scenario.Scenario`` (duck-typed: name, run, model_dump)."""
+    return {
+        "name": str(scenario.name),
+        "seed": int(seed),
+        "version": rescue_des.__version__,
+        "cycles": int(scenario.run.cycles if cycles is None else cycles),
+        "cycle_seconds": float(scenario.run.cycle_seconds),
+        "scenario": scenario.model_dump(mode="json"),
+    }
+
+
+def check_meta(meta: dict) -> dict:
+    missing = [k for k in META_KEYS if k not in meta]
+    if missing:
+        raise ValueError(f"sink meta lacks {missing}; build it with rescue_des.record.sink.make_meta(scenario, seed)")
+    return meta
+
+
+def recording_id(meta: dict) -> str:
+    """A UUID fixed by scenario name, seed and scenario content: the same run gets the same id."""
+    content = json.dumps(meta.get("scenario", {}), sort_keys=True, separators=(",", ":"), default=str)
+    digest = hashlib.sha256(content.encode()).hexdigest()[:16]
+    return str(uuid.uuid5(uuid.NAMESPACE_URL, f"rescue_des:{meta['name']}:{meta['seed']}:{digest}"))
+
+
+class MultiSink:
+    """Several sinks as one; ``close`` reaches every sink even when one of them fails."""
+
+    def __init__(self, sinks: Iterable[RecordingSink]) -> None:
+        self.sinks = list(sinks)
+
+    def start(self, meta: dict, prepared: PreparedCity, human_kind: np.ndarray, police_humans: np.ndarray) -> None:
+        for sink in self.sinks:
+            sink.start(meta, prepared, human_kind, police_humans)
+
+    def __call__(self, event: Event) -> None:
+        for sink in self.sinks:
+            sink(event)
+
+    def close(self, complete: bool) -> None:
+        errors = []
+        for sink in self.sinks:
+            try:
+                sink.close(complete)
+            except Exception as exc:
+                errors.append(exc)
+        if errors:
+            raise errors[0]
