@@ -140,6 +140,7 @@ class Simulation(AgentWorldAPI):
 
         for process in (self._earthquake, self._fire, self._damage, self._score):
             self.env.process(process())
+        check_script(scenario, city)
         for entry in scenario.script:
             self.env.process(self._scripted(entry))
         if responders == "all":
@@ -368,13 +369,10 @@ class Simulation(AgentWorldAPI):
     def apply_script(self, entry: ScriptEntry) -> dict:
         city = self.city
         if entry.action == "ignite":
-            bad = [b for b in entry.buildings if b >= city.n_buildings]
-            if bad:
-                return {"error": f"building index {bad[0]} out of range 0..{city.n_buildings - 1}"}
             self.ignite(np.asarray(entry.buildings), "script")
             return {"buildings": list(entry.buildings)}
         if entry.action == "block":
-            roads = np.asarray([r for r in entry.roads if r < city.n_roads], dtype=np.int64)
+            roads = np.asarray(entry.roads, dtype=np.int64)
             extra = np.zeros(city.n_roads)
             extra[roads] = city.road_width[roads] if entry.width is None else entry.width
             newly = self.roads.add_blocks(extra)
@@ -475,6 +473,20 @@ class Simulation(AgentWorldAPI):
         if not self.police:
             return None
         return {"method": self.police_mode, "police": {str(p.index): p.learner.state() for p in self.police}}
+
+
+def check_script(scenario: Scenario, city) -> None:
+    """Every building and road a script names must exist on the map (checked before the run)."""
+    from rescue_des.errors import ScenarioError
+
+    source = f"{scenario.base_dir}/{scenario.name}" if scenario.base_dir != "." else scenario.name
+    for k, entry in enumerate(scenario.script):
+        for key, values, n in (("buildings", entry.buildings, city.n_buildings), ("roads", entry.roads, city.n_roads)):
+            bad = [v for v in values if v >= n]
+            if bad:
+                raise ScenarioError(
+                    f"key script[{k}].{key}: index {bad[0]} out of range 0..{n - 1} of the map", path=source
+                )
 
 
 def _settable() -> list[str]:
