@@ -38,7 +38,15 @@ def _prepared_from(target: Path | None):
         scenario = load_scenario(target)
         city = load_city(scenario)
     prepared = prepare_city(city, scenario.police.free_police, seed=scenario.map.generate.seed)
-    return scenario, prepared, city.initial_block_width
+    blocks = city.initial_block_width
+    if blocks is None:
+        # no blockades file: show what the scenario's earthquake leaves at cycle 1 (run seed)
+        from rescue_des.engine import Simulation
+
+        sim = Simulation(scenario, cycles=1, responders="none", prepared=prepared)
+        sim.run()
+        blocks = sim.roads.block.copy()
+    return scenario, prepared, blocks
 
 
 def _progress_bar(total: int, enabled: bool):
@@ -148,6 +156,28 @@ def _print_result(result) -> None:
     Console().print(table)
 
 
+@app.command("view")
+def view_cmd(
+    recording: Annotated[Path, typer.Argument(help="A .rrd recording")],
+    screenshot: Annotated[
+        Path | None, typer.Option(help="Render the viewer to this PNG and quit (needs a display, e.g. Xvfb).")
+    ] = None,
+) -> None:
+    """Open the Rerun viewer on a recording (its stored blueprint lays out map, scores, α and logs)."""
+    import subprocess
+
+    from rescue_des.errors import RecordingError
+
+    if not recording.is_file():
+        raise RecordingError("recording not found (expected a .rrd file)", path=recording)
+    if recording.read_bytes()[:4] != b"RRF2":
+        raise RecordingError("not a Rerun recording (expected an .rrd file)", path=recording)
+    cmd = [sys.executable, "-m", "rerun", str(recording)]
+    if screenshot is not None:
+        cmd += ["--screenshot-to", str(screenshot), "--window-size", "1600x1000"]
+    sys.exit(subprocess.call(cmd))
+
+
 @map_app.command("info")
 def map_info_cmd(
     target: Annotated[Path | None, typer.Argument(help="Scenario .toml or map folder (default: embedded city)")] = None,
@@ -156,8 +186,8 @@ def map_info_cmd(
     """Counts and size of a map: nodes, roads, paths, buildings, population, blockades."""
     from rescue_des.city.summary import map_info
 
-    _, prepared, blocks = _prepared_from(target)
-    info = map_info(prepared, blocks)
+    scenario, prepared, blocks = _prepared_from(target)
+    info = map_info(prepared, blocks, scenario.disaster.passage_width)
     if as_json:
         print(json.dumps(info))
         return

@@ -54,11 +54,15 @@ def render_city(
         Line2D([], [], color=cmap(0), lw=2, label=f"road, colour = police partition ({prepared.n_partitions})"),
     ]
     if block_width is not None:
-        blocked = city.road_width - block_width < passage_width
-        partial = (block_width > 0) & ~blocked
+        from rescue_des.hazards.collapse import passable
+
+        blocked = ~passable(city.road_width, block_width, passage_width)
+        partial = (block_width >= 1.0) & ~blocked
         if partial.any():
-            ax.add_collection(LineCollection(segs[partial], colors="#ff9900", linewidths=2.0, zorder=4))
-            handles.append(Line2D([], [], color="#ff9900", lw=2, label=f"partly blocked road ({int(partial.sum())})"))
+            ax.add_collection(LineCollection(segs[partial], colors="#ff9900", linewidths=1.0, zorder=4))
+            handles.append(
+                Line2D([], [], color="#ff9900", lw=1, label=f"passable, ≥ 1 m blocked ({int(partial.sum())})")
+            )
         if blocked.any():
             ax.add_collection(LineCollection(segs[blocked], colors="#d62728", linewidths=2.6, zorder=5))
             handles.append(Line2D([], [], color="#d62728", lw=2.6, label=f"impassable road ({int(blocked.sum())})"))

@@ -50,7 +50,8 @@ def test_map_info_and_render_of_written_legacy_map(tmp_path):
     write_legacy(make_tiny_city(), tmp_path / "m")
     proc = cli("map", "info", str(tmp_path / "m"), "--json")
     assert proc.returncode == 0, proc.stderr
-    assert json.loads(proc.stdout)["blocked_roads"] == 2
+    # road 0 is fully blocked (6 m of 6 m); road 3 keeps 3.5 m free, more than the 2 m passage
+    assert json.loads(proc.stdout)["blocked_roads"] == 1
     out = tmp_path / "m.png"
     proc = cli("map", "render", str(tmp_path / "m"), "--out", str(out))
     assert proc.returncode == 0, proc.stderr
