@@ -156,6 +156,111 @@ def _print_result(result) -> None:
     Console().print(table)
 
 
+def _check_record(record: str) -> None:
+    from rescue_des.errors import ScenarioError
+
+    if record not in ("last", "all", "none"):
+        raise ScenarioError(f"--record: expected last, all or none, got {record!r}")
+
+
+@app.command("learn")
+def learn_cmd(
+    scenario: Annotated[Path | None, typer.Argument(help="Scenario .toml (default: the embedded city)")] = None,
+    method: Annotated[str, typer.Option(help="belbic | prl (or uniform | expert to repeat a fixed α).")] = "prl",
+    gamma: Annotated[float | None, typer.Option(help="PRL learning rate γ (default: the scenario's).")] = None,
+    runs: Annotated[int, typer.Option(help="Runs in the chain.")] = 10,
+    out: Annotated[Path, typer.Option(help="Folder for results.json, coefficients/, plots.")] = Path("out/learn"),
+    resume: Annotated[bool, typer.Option(help="Continue an interrupted chain in --out at its next run.")] = False,
+    record: Annotated[str, typer.Option(help="Recordings: last (the last run), all, none.")] = "last",
+    cycles: Annotated[int | None, typer.Option(help="Cycles per run (default: the scenario's).")] = None,
+) -> None:
+    """A learning chain: each run starts from the coefficients the previous one ended with."""
+    from rescue_des.errors import ScenarioError
+    from rescue_des.experiment_plots import alpha_trajectory, learning_curve
+    from rescue_des.experiments import ChainSpec, run_chain
+    from rescue_des.scenario import load_scenario
+
+    if method not in ("belbic", "prl", "uniform", "expert"):
+        raise ScenarioError(f"--method: expected belbic, prl, uniform or expert, got {method!r}")
+    if runs < 1:
+        raise ScenarioError(f"--runs: expected at least 1 run, got {runs}")
+    if gamma is not None and not gamma > 0:
+        raise ScenarioError(f"--gamma: expected a learning rate > 0, got {gamma}")
+    _check_record(record)
+    scen = load_scenario(scenario)
+    spec = ChainSpec(scen, method, runs, str(out), gamma=gamma, record=record, resume=resume, cycles=cycles)
+    print(
+        f"{'run':>4} {'seed':>11} {'score':>8} {'civilians':>9} {'burnt':>6} {'decisions':>9} {'α updates':>9}  mean α"
+    )
+
+    def show(row: dict) -> None:
+        alpha = " ".join(f"{a:.2f}" for a in row["alpha_mean"]) if row.get("alpha_mean") else "-"
+        tag = "  (resumed)" if row.get("resumed") else ""
+        print(
+            f"{row['run']:>4} {row['seed']:>11} {row['score']:>8.2f} {row['civilians_alive']:>9} "
+            f"{row['burnt_buildings']:>6} {row['decisions']:>9} {row['coefficient_updates']:>9}  {alpha}{tag}",
+            flush=True,
+        )
+
+    chain = run_chain(spec, on_row=show)
+    learning_curve([chain], out / "learning_curve.png", f"{spec.name} learning chain on {scen.name}")
+    alpha_trajectory(chain, out / "alpha_trajectory.png", f"{spec.name}: mean α over the runs ({scen.name})")
+    print(
+        f"wrote {out / 'results.json'}, {out / 'coefficients'}/, {out / 'learning_curve.png'}, {out / 'alpha_trajectory.png'}"
+    )
+
+
+@app.command("reproduce")
+def reproduce_cmd(
+    paper: Annotated[str, typer.Argument(help="belbic | prl")],
+    scenario: Annotated[
+        list[Path] | None, typer.Option(help="Scenario file(s) (default: the papers' settings).")
+    ] = None,
+    runs: Annotated[int | None, typer.Option(help="Runs per chain (belbic 10, prl 15).")] = None,
+    jobs: Annotated[int, typer.Option(help="Chains in parallel processes.")] = 2,
+    scheduler: Annotated[
+        str | None, typer.Option(help="Dask scheduler address, or 'local' for a LocalCluster.")
+    ] = None,
+    out: Annotated[Path | None, typer.Option(help="Folder for table.md, results.json, plots.")] = None,
+    record: Annotated[str, typer.Option(help="Recordings per chain: last, all, none.")] = "last",
+    cycles: Annotated[int | None, typer.Option(help="Cycles per run (default: the scenario's).")] = None,
+) -> None:
+    """Reproduce a paper's table: our figures beside the paper's (labelled)."""
+    from rescue_des.errors import ScenarioError
+    from rescue_des.reproduce import reproduce_belbic, reproduce_prl
+
+    if paper not in ("belbic", "prl"):
+        raise ScenarioError(f"reproduce: expected belbic or prl, got {paper!r}")
+    if runs is not None and runs < 2:
+        raise ScenarioError(f"--runs: expected at least 2 runs, got {runs}")
+    if jobs < 1:
+        raise ScenarioError(f"--jobs: expected at least 1, got {jobs}")
+    _check_record(record)
+    folder = out or Path("out") / paper
+    if paper == "belbic":
+        if scenario and len(scenario) > 1:
+            raise ScenarioError("--scenario: belbic takes one scenario")
+        table = reproduce_belbic(folder, scenario[0] if scenario else None, runs or 10, record, jobs, scheduler, cycles)
+    else:
+        table = reproduce_prl(folder, scenario or None, runs or 15, jobs, scheduler, record, cycles)
+    print(table)
+    print(f"wrote {folder / 'table.md'}, {folder / 'results.json'} and plots in {folder}")
+
+
+@app.command("analyze")
+def analyze_cmd(
+    recording: Annotated[Path, typer.Argument(help="A .mcap recording (a partial one is read up to where it ends)")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    plots: Annotated[Path | None, typer.Option(help="Write PNG plots (score, α, messages, decisions) here.")] = None,
+) -> None:
+    """Per police: decisions, paths cleared, cycles to clear, final α, rewards; score curve; messages."""
+    from rescue_des.analysis import main as analyze_main
+
+    code = analyze_main(recording, as_json=as_json, plots=plots)
+    if code:
+        sys.exit(code)
+
+
 @app.command("view")
 def view_cmd(
     recording: Annotated[Path, typer.Argument(help="A .rrd recording")],

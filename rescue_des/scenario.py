@@ -56,6 +56,7 @@ class PopulationSection(_Section):
     ambulance_teams: NonNeg = 8
     refuges: NonNeg = 4
     fire_points: NonNeg = 5
+    seed: NonNeg | None = None  # generated maps: place the population with its own seed (same streets)
 
 
 class RunSection(_Section):
@@ -68,7 +69,9 @@ class RunSection(_Section):
 class DisasterSection(_Section):
     intensity: Annotated[float, Field(ge=0.0, le=3.0)] = 1.0  # 0 = no earthquake
     random_ignition_rate: Annotated[float, Field(ge=0.0)] = 0.0  # expected new fires per cycle
-    passage_width: Annotated[float, Field(gt=0.0)] = 2.0  # metres an agent needs to pass
+    passage_width: Annotated[float, Field(gt=0.0)] = (
+        3.0  # metres a vehicle needs to pass (a road with no block always passes)
+    )
     civilians_only_score: bool = False  # RCRS LegacyScoreFunction counts civilians alone
 
 
@@ -102,7 +105,7 @@ class CommsSection(_Section):
 class PoliceSection(_Section):
     coefficients: Literal["uniform", "expert", "belbic", "prl", "none"] = "uniform"
     free_police: NonNeg = 2
-    clear_rate: Annotated[float, Field(gt=0)] = 50.0  # m² of blockade cleared per cycle (calibrated, see README)
+    clear_rate: Annotated[float, Field(gt=0)] = 20.0  # m² of blockade cleared per cycle (calibrated, see README)
     clear_distance: Annotated[float, Field(ge=0)] = 10.0  # metres from which a police can clear
     policy: Literal["greedy", "epsilon_greedy"] = "greedy"
     epsilon: Prob = 0.1

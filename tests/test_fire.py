@@ -158,16 +158,16 @@ def test_water_lowers_energy_and_extinguishes():
     e0 = s.energy[0]
     s1, used = F.apply_water(s, 0, 100.0, P)
     assert used == 100.0
-    assert s1.energy[0] == pytest.approx(e0 - 100.0 * 20.0)
+    assert s1.energy[0] == pytest.approx(e0 - 100.0 * P.water_energy)
     s2, used2 = F.apply_water(s1, 0, 1e9, P)
-    assert used2 == pytest.approx(s1.energy[0] / 20.0)
+    assert used2 == pytest.approx(s1.energy[0] / P.water_energy)
     assert s2.energy[0] == 0.0 and F.temperature(s2)[0] == 0.0
     assert s2.fieryness[0] == 5 and s2.water_damage[0]
-    # not burning: each unit removes 0.2 × 20
+    # not burning: each unit removes 0.2 × water_energy
     warm = replace(s2, energy=np.array([1000.0]))
     s3, used3 = F.apply_water(warm, 0, 10.0, P)
     assert used3 == 10.0
-    assert s3.energy[0] == pytest.approx(1000.0 - 10 * 4.0)
+    assert s3.energy[0] == pytest.approx(1000.0 - 10 * 0.2 * P.water_energy)
 
 
 def test_extinguished_fieryness_keeps_the_fuel_band():
@@ -198,7 +198,7 @@ def test_one_step_energy_balance_is_exact():
 
 def test_water_on_a_warm_unburnt_building_is_water_damage():
     s, _, _ = make([[0, 0]])
-    s = replace(s, energy=np.array([500.0]))
+    s = replace(s, energy=np.array([50 * 0.2 * P.water_energy + 1.0]))  # more than 50 units can remove
     s2, used = F.apply_water(s, 0, 50.0, P)
     assert used == 50.0 and s2.fieryness[0] == 4
     cold, used0 = F.apply_water(F.init_fire(np.ones(1), np.ones(1), np.zeros(1, int)), 0, 50.0, P)

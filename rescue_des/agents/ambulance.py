@@ -2,7 +2,8 @@
 
 Choice: the nearest known buried living person, preferring those nobody else is rescuing;
 a person buried deeper than ``TEAM_UP_BURIEDNESS`` welcomes a second and third team. Each
-team lowers buriedness by 1 per cycle (SPEC §5). Loading and unloading take a cycle each.
+team lowers buriedness by 1 per cycle (SPEC §5). The team loads the person in the turn it
+frees them (else the freed civilian walks off first); loading and unloading take a cycle each.
 """
 
 from __future__ import annotations
@@ -69,6 +70,8 @@ class AmbulanceTeam(Agent):
         while self.alive and sim.alive[victim] and sim.humans.buried[victim] > 0:
             sim.unbury(victim, 1.0)
             self.act("rescue", victim, f"buriedness={sim.humans.buried[victim]:.0f}")
+            if sim.humans.buried[victim] <= 0:
+                break  # load at once: a freed civilian would get up and walk off in this very cycle
             yield self.next_cycle()
             self.perceive()
             self.flush()

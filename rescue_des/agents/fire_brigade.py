@@ -47,6 +47,10 @@ class FireBrigade(Agent):
         return int(fires[int(np.argmin(d))])
 
     def in_range(self, building: int) -> bool:
+        """Within ``WATER_RANGE`` of the building's point, or at its entrance (which adjoins the
+        building; some entrances lie farther than 50 m from the representative point)."""
+        if self.node == int(self.sim.city.building_entrance[building]):
+            return True
         xy = self.sim.city.node_xy[self.node]
         return float(np.linalg.norm(self.sim.city.building_xy[building] - xy)) <= WATER_RANGE
 

@@ -118,6 +118,7 @@ class CityParams:
     police_forces: int = 10  # police forces, on nodes
     ambulance_teams: int = 8  # ambulance teams, on nodes
     fire_points: int = 5  # buildings burning at cycle 1
+    population_seed: int | None = None  # None: drawn with the map's seed; else its own stream
     fire_point_min_distance: float = 200.0  # m from the nearest refuge, where the map allows
 
     def __post_init__(self) -> None:
@@ -924,7 +925,9 @@ def _assemble(params: CityParams, net: _Network, lots: _Lots, rng: np.random.Gen
     police_offices = _spread_pick(centroid, area, params.police_offices, taken, 0.5, rng)
     ambulance_centres = _spread_pick(centroid, area, params.ambulance_centres, taken, 0.5, rng)
     hydrants = np.sort(rng.choice(len(net.head), min(params.hydrants, len(net.head)), replace=False))
-    population = _population(params, net.node_xy, centroid, area * floors, taken, refuges, rng)
+    # a population seed places people, agents and fires anew on the same map
+    pop_rng = rng if params.population_seed is None else np.random.default_rng(params.population_seed)
+    population = _population(params, net.node_xy, centroid, area * floors, taken, refuges, pop_rng)
     return City(
         name=name,
         node_xy=net.node_xy,

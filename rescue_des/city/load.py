@@ -49,6 +49,7 @@ def load_city(scenario: Scenario) -> City:
             police_forces=pop.police_forces,
             ambulance_teams=pop.ambulance_teams,
             fire_points=pop.fire_points,
+            population_seed=pop.seed,
         )
         return generate_city(params, seed=scenario.map.generate.seed, name=scenario.name)
     city = load_map_dir(scenario.map_path(), scenario.map.format)

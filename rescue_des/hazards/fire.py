@@ -80,7 +80,7 @@ class FireParams:
     absorbed_share: float = 1.0  # share of the radiation reaching a neighbour that it absorbs
     sectors: int = 32  # angular sectors of the shading approximation in neighbour_weights
     air_loss: float = 0.075  # share of energy lost to the air per cycle (calibrated, bench/calibrate_fire.py)
-    water_energy: float = 20.0  # energy removed per unit of water on a burning building
+    water_energy: float = 60.0  # energy removed per unit of water on a burning building (calibrated; SPEC: 20)
     water_efficiency_not_burning: float = 0.2  # factor on that when it is not burning
     band_heavy: float = 0.66  # fuel/fuel₀ at or above: fieryness 1 / 5
     band_half: float = 0.33  # at or above (and below band_heavy): 2 / 6; below: 3 / 7

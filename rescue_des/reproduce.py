@@ -1,0 +1,185 @@
+"""The papers' experiments with one command each: BELBIC's Table I and PRL's Tables 1–2.
+
+Our figures are computed from our runs only; the papers' figures (``papers.py``) are printed
+beside them, labelled, and never enter a computation.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from rescue_des.atomic import write_json_atomic, write_text_atomic
+from rescue_des.experiment_plots import alpha_trajectory, learning_curve, method_boxes
+from rescue_des.experiments import ChainSpec, execute, welch
+from rescue_des.papers import BELBIC_TABLE_I, PRL_TABLES
+from rescue_des.scenario import Scenario, load_scenario
+
+REPO_SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+PRL_METHODS = (
+    ("expert", "expert", None),
+    ("uniform", "uniform", None),
+    ("prl γ=0.2", "prl", 0.2),
+    ("prl γ=0.05", "prl", 0.05),
+)
+
+
+def _scenario_or_default(path: Path | None, fallback: str) -> Scenario:
+    if path is not None:
+        return load_scenario(path)
+    shipped = REPO_SCENARIOS / fallback
+    return load_scenario(shipped) if shipped.exists() else load_scenario(None)
+
+
+def reproduce_belbic(
+    out: Path,
+    scenario: Path | None = None,
+    runs: int = 10,
+    record: str = "last",
+    jobs: int = 1,
+    scheduler=None,
+    cycles: int | None = None,
+) -> str:
+    """A BELBIC learning chain on the paper's setting; the score of each run beside Table I."""
+    scen = _scenario_or_default(scenario, "belbic_vc.toml")
+    spec = ChainSpec(scen, "belbic", runs, str(out / "chain"), record=record, label="belbic", cycles=cycles)
+    (chain,) = execute([spec], jobs=jobs, scheduler=scheduler)
+    paper = dict(zip(BELBIC_TABLE_I["runs"], BELBIC_TABLE_I["score"], strict=True))
+    lines = [
+        f"# BELBIC, {scen.name}: score of each run of a learning chain",
+        "",
+        f"Setting: {scen.population.ambulance_teams} ambulance teams, {scen.population.police_forces} police, "
+        f"{scen.population.fire_brigades} fire brigades, {scen.population.civilians} civilians; seeds derived from "
+        f"seed {scen.run.seed} and the run number.",
+        "",
+        "| run | our score | civilians alive | α updates | paper (Table I) |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for row in chain.rows:
+        ref = paper.get(row["run"])
+        lines.append(
+            f"| {row['run']} | {row['score']:.2f} | {row['civilians_alive']} | {row['coefficient_updates']} | "
+            f"{'' if ref is None else f'{ref:.1f} (paper)'} |"
+        )
+    scores = np.array(chain.scores)
+    first, rest = scores[: min(2, len(scores))].mean(), scores[-min(3, len(scores)) :].mean()
+    lines += [
+        "",
+        f"Mean of the first two runs {first:.2f}, of the last three {rest:.2f}; the paper goes from 47.9 to 61.9.",
+        f"Source of the paper's figures: {BELBIC_TABLE_I['source']}.",
+    ]
+    table = "\n".join(lines) + "\n"
+    out.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(out / "table.md", table)
+    write_json_atomic(
+        out / "results.json",
+        {"experiment": "belbic", "scenario": scen.name, "rows": chain.rows, "paper": BELBIC_TABLE_I},
+    )
+    reference = {"runs": BELBIC_TABLE_I["runs"], "score": BELBIC_TABLE_I["score"], "label": "paper, Table I"}
+    learning_curve([chain], out / "learning_curve.png", f"BELBIC learning chain on {scen.name}", reference)
+    alpha_trajectory(chain, out / "alpha_trajectory.png", f"BELBIC α over the runs ({scen.name}; paper Fig. 3)")
+    return table
+
+
+def prl_specs(scenarios: list[Scenario], runs: int, out: Path, record: str, cycles: int | None) -> list[ChainSpec]:
+    specs = []
+    for scen in scenarios:
+        for label, method, gamma in PRL_METHODS:
+            folder = out / "chains" / scen.name / label.replace(" ", "_").replace("=", "")
+            specs.append(
+                ChainSpec(scen, method, runs, str(folder), gamma=gamma, label=label, record=record, cycles=cycles)
+            )
+    return specs
+
+
+def reproduce_prl(
+    out: Path,
+    scenarios: list[Path] | None = None,
+    runs: int = 15,
+    jobs: int = 1,
+    scheduler=None,
+    record: str = "last",
+    cycles: int | None = None,
+) -> str:
+    """The PRL paper's comparison: expert, uniform, PRL γ=0.2 and γ=0.05, ``runs`` runs each, per scenario."""
+    scens = (
+        [load_scenario(p) for p in scenarios]
+        if scenarios
+        else [_scenario_or_default(None, "virtual_city.toml"), _scenario_or_default(None, "virtual_city_b.toml")]
+    )
+    specs = prl_specs(scens, runs, out, record, cycles)
+    chains = execute(specs, jobs=jobs, scheduler=scheduler)
+    lines, data = [], {"experiment": "prl", "runs": runs, "scenarios": {}}
+    paper_keys = ("first", "second")
+    for si, scen in enumerate(scens):
+        mine = {c.spec_name: c for c in chains if c.scenario == scen.name}
+        base = mine["uniform"].scores
+        paper = PRL_TABLES[paper_keys[si]] if si < len(paper_keys) else {}
+        lines += [
+            f"## {scen.name}: {runs} runs per method",
+            "",
+            "| method | mean | variance | Welch t vs uniform | p | paper mean (variance) |",
+            "| --- | --- | --- | --- | --- | --- |",
+        ]
+        entry = {}
+        for label, _m, _g in PRL_METHODS:
+            s = np.array(mine[label].scores)
+            t, p = welch(s, base) if label != "uniform" else (float("nan"), float("nan"))
+            ref = paper.get(label)
+            ref_text = f"{ref[0]:.2f} ({ref[1]:.2f}) (paper)" if ref else "—"
+            lines.append(
+                f"| {label} | {s.mean():.2f} | {s.var(ddof=1) if len(s) > 1 else 0:.2f} | "
+                f"{'' if np.isnan(t) else f'{t:+.2f}'} | {'' if np.isnan(p) else f'{p:.3f}'} | {ref_text} |"
+            )
+            entry[label] = {
+                "scores": s.tolist(),
+                "mean": float(s.mean()),
+                "variance": float(s.var(ddof=1)) if len(s) > 1 else 0.0,
+                "welch_t": t,
+                "welch_p": p,
+                "rows": mine[label].rows,
+            }
+        lines += [
+            "",
+            "Every run's score:",
+            "",
+            "| run | " + " | ".join(label for label, _, _ in PRL_METHODS) + " |",
+            "| --- |" + " --- |" * len(PRL_METHODS),
+        ]
+        for k in range(runs):
+            lines.append(
+                f"| {k + 1} | " + " | ".join(f"{mine[label].scores[k]:.2f}" for label, _, _ in PRL_METHODS) + " |"
+            )
+        lines.append("")
+        data["scenarios"][scen.name] = entry
+        method_boxes(
+            {label: mine[label].scores for label, _, _ in PRL_METHODS},
+            out / f"scores_{scen.name}.png",
+            f"PRL comparison on {scen.name} ({runs} runs per method)",
+        )
+        learning_curve(
+            [mine[label] for label, _, _ in PRL_METHODS],
+            out / f"learning_curve_{scen.name}.png",
+            f"Score per run on {scen.name}",
+        )
+        alpha_trajectory(
+            mine["prl γ=0.05"], out / f"alpha_trajectory_{scen.name}.png", f"PRL γ=0.05 α over the runs ({scen.name})"
+        )
+    lines.append(f"Paper figures: {PRL_TABLES['source']}; labelled (paper), never used in a computation.")
+    table = "# PRL comparison\n\n" + "\n".join(lines) + "\n"
+    data["paper"] = PRL_TABLES
+    out.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(out / "table.md", table)
+    write_json_atomic(out / "results.json", _jsonable(data))
+    return table
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {k: _jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, float) and not np.isfinite(x):
+        return None
+    return x

@@ -1,0 +1,290 @@
+"""Agents in whole simulations on small hand-built maps (SPEC §5, §6, §9).
+
+The tiny city of ``conftest`` (a 3×3 grid of nodes 100 m apart, node k at (100·(k%3), 100·(k//3)),
+roads 0–11 of the grid, refuge building 3 with its entrance at node 4) is given a population
+and blockades chosen so that the expected outcome follows from the rules: a brigade walled in at
+node 4 must be locked; a buried civilian next to an ambulance must be carried to the refuge.
+Grid roads: 1 = 0–3, 3 = 1–4, 5 = 3–4, 7 = 4–5, 8 = 4–7.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from rescue_des.agents.base import AGENT_SPEED
+from rescue_des.agents.fire_brigade import POUR_PER_CYCLE, TANK
+from rescue_des.city.model import Population
+from rescue_des.city.prepared import PreparedCity, prepare_city
+from rescue_des.engine import Simulation
+from rescue_des.events import AgentAction, CycleState, Event, Message
+from rescue_des.hazards import collapse
+from rescue_des.hazards.fire import BURNING_HEAVY, BURNING_LITTLE
+from rescue_des.police import features as feat
+from rescue_des.scenario import Scenario, load_scenario
+from rescue_des.world import CIVILIAN, FIRE_BRIGADE
+from tests.conftest import make_tiny_city
+
+NONE = np.zeros(0, np.int64)
+
+
+def tiny(
+    *,
+    civilians=NONE,
+    fire_brigades=NONE,
+    police_forces=NONE,
+    ambulance_teams=NONE,
+    fire_points=NONE,
+    blocked: tuple[int, ...] = (),
+) -> PreparedCity:
+    """The tiny city with this population; ``blocked`` roads carry a block as wide as the road."""
+    base = make_tiny_city(with_blocks=False)
+    blocks = np.zeros(base.n_roads)
+    blocks[list(blocked)] = base.road_width[list(blocked)]
+    pop = Population(
+        civilians=np.asarray(civilians, np.int64),
+        fire_brigades=np.asarray(fire_brigades, np.int64),
+        police_forces=np.asarray(police_forces, np.int64),
+        ambulance_teams=np.asarray(ambulance_teams, np.int64),
+        fire_points=np.asarray(fire_points, np.int64),
+    )
+    return prepare_city(replace(base, population=pop, initial_block_width=blocks), free_police=0, seed=0)
+
+
+def calm(**changes) -> Scenario:
+    """No earthquake damage: the only blockades, burials and fires are those the test sets."""
+    return Scenario().with_changes(**{"disaster.intensity": 0.0, **changes})
+
+
+class Recorder:
+    def __init__(self, *kinds: type[Event]) -> None:
+        self.kinds = kinds
+        self.events: list[Event] = []
+
+    def __call__(self, event: Event) -> None:
+        if isinstance(event, self.kinds):
+            self.events.append(event)
+
+    def actions(self, agent: int | None = None) -> list[AgentAction]:
+        return [e for e in self.events if isinstance(e, AgentAction) and (agent is None or e.agent == agent)]
+
+
+# ---- a locked agent's request reaches the police ------------------------------------------
+@pytest.mark.parametrize("delay", [1.0, 2.5])
+def test_locked_brigade_request_reaches_police_and_raises_requests_feature(delay: float) -> None:
+    # the brigade stands on node 4 with its four roads blocked; the fire is building 0 (entrance
+    # node 0, 70.7 m from node 4: out of water range), so it must walk and cannot
+    prepared = tiny(fire_brigades=[4], police_forces=[8], fire_points=[0], blocked=(3, 5, 7, 8))
+    rec = Recorder(AgentAction, Message)
+    sim = Simulation(calm(**{"comms.radio.delay_cycles": delay}), seed=1, cycles=12, prepared=prepared, police="none")
+    sim.bus.subscribe(rec)
+    (brigade,) = [a.h for a in sim.agents if a.kind == FIRE_BRIGADE]
+    (police,) = sim.police
+    assert police.h != brigade
+
+    def requests_feature(road: int) -> tuple[float, float]:
+        path = int(prepared.paths.road_path[road])
+        counts = sim.path_counts(police.belief)
+        xy = sim.humans.xy_at(sim.now)[police.h]
+        c = feat.features(np.array([path]), xy, police.belief, sim.path_geometry, counts, prepared.city.building_xy)
+        return float(c[0, 7]), float(c[0, 4])
+
+    start = sim.agents_start_time()
+    sim.env.run(until=start + 0.5)
+    (locked,) = rec.actions(brigade)
+    # locked at its first look, asking for the first road of a shortest way 4 → 0 (via 1 or via 3)
+    assert (locked.action, locked.time) == ("locked", start)
+    road = locked.target
+    assert road in (3, 5)
+    assert road not in police.belief.requests and requests_feature(road) == (0.0, 0.0)
+
+    arrival = start + delay * sim.dt
+    sim.env.run(until=arrival - 0.5)
+    assert police.belief.requests == {}  # not before the channel's delay
+    assert requests_feature(road) == (0.0, 0.0)
+    sim.env.run(until=arrival + 0.5)
+    assert police.belief.requests == {road: {brigade}}
+    assert police.belief.locked[brigade][0] == road
+    assert police.belief.passable[road] == 0  # and it now knows the road is blocked
+    # one request gives 10·(1 − 0.5¹) = 5 for requests and for locked fire brigades
+    assert requests_feature(road) == (5.0, 5.0)
+    heard = [m for m in rec.events if isinstance(m, Message) and m.sender == brigade and m.status == "delivered"]
+    assert heard[0].sent == start and heard[0].time == arrival and heard[0].channel == "radio"
+
+    sim.run()
+    # still walled in (no police clears), and it does not ask twice for the same road
+    assert sim.humans.node[brigade] == 4
+    assert [a.action for a in rec.actions(brigade)] == ["locked"]
+    assert police.belief.requests == {road: {brigade}}
+
+
+# ---- nobody passes a blocked road ---------------------------------------------------------
+def _on_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray, tol: float = 1e-6) -> np.ndarray:
+    ab = b - a
+    t = np.clip(((p - a) * ab).sum(axis=1) / np.maximum((ab * ab).sum(axis=1), 1e-12), 0.0, 1.0)
+    return np.linalg.norm(a + ab * t[:, None] - p, axis=1) <= tol
+
+
+def test_no_pass_starts_on_a_road_impassable_at_that_time() -> None:
+    scenario = Scenario().with_changes(
+        **{
+            "map.generate.buildings": 200,
+            "disaster.intensity": 1.5,
+            "population.civilians": 20,
+            "population.fire_brigades": 3,
+            "population.police_forces": 3,
+            "population.ambulance_teams": 2,
+            "population.refuges": 2,
+            "population.fire_points": 2,
+        }
+    )
+    sim = Simulation(scenario, seed=3, cycles=80)
+    city = sim.city
+    timeline: list[tuple[float, np.ndarray]] = [(0.0, sim.roads.passable().copy())]
+    changed_by: set[str] = set()
+    rec = Recorder(AgentAction, CycleState)
+
+    def watch(event: Event) -> None:
+        rec(event)
+        now = sim.roads.passable()
+        if not np.array_equal(now, timeline[-1][1]):
+            timeline.append((event.time, now.copy()))
+            changed_by.add(event.kind)
+
+    sim.bus.subscribe(watch)
+    sim.run()
+
+    # blockades appear with the earthquake and only police clearing changes them afterwards
+    assert changed_by <= {"Earthquake", "RoadCleared"} and "Earthquake" in changed_by
+    times = np.array([t for t, _ in timeline])
+    passes = [(t, h, r) for r, walks in sim.road_walkers.items() for t, h in walks]
+    assert passes
+    bad = []
+    for t, h, r in passes:
+        state = timeline[int(np.searchsorted(times, t, side="right")) - 1][1]
+        if not state[r]:
+            bad.append((t, h, r))
+    assert bad == []
+    # the run did exercise blockades: some roads were impassable and were walked once cleared
+    assert timeline[1][0] == 1 * sim.dt  # the quake of cycle 1
+    quake_blocked = ~timeline[1][1]
+    assert quake_blocked.sum() >= 5
+    assert any(quake_blocked[r] for _, _, r in passes)
+    assert any(a.action == "locked" for a in rec.actions())
+    walkers = {h for _, h, _ in passes}
+    assert any(sim.humans.kind[h] == CIVILIAN for h in walkers)
+    assert any(sim.humans.kind[h] != CIVILIAN for h in walkers)
+    # nobody acts or moves before cycle 3 (SPEC §1)
+    assert min(t for t, _, _ in passes) >= 3 * sim.dt
+    assert min(a.cycle for a in rec.actions()) >= 3
+
+    # every cycle, whoever stands between two nodes stands on a road passable at that instant
+    a, b = city.node_xy[city.road_head], city.node_xy[city.road_tail]
+    for state in (e for e in rec.events if isinstance(e, CycleState)):
+        passable = collapse.passable(city.road_width, state.block_width, scenario.disaster.passage_width)
+        for xy in state.human_xy:
+            at_node = np.any(np.linalg.norm(city.node_xy - xy, axis=1) <= 1e-6)
+            in_building = np.any(np.linalg.norm(city.building_xy - xy, axis=1) <= 1e-6)
+            if at_node or in_building:
+                continue
+            on = _on_segment(np.broadcast_to(xy, a.shape), a, b)
+            assert on.any(), f"cycle {state.cycle}: {xy} is on no road"
+            assert passable[on].any(), f"cycle {state.cycle}: {xy} is on an impassable road"
+
+
+# ---- an ambulance carries a buried civilian to a refuge -----------------------------------
+def test_ambulance_unburies_loads_and_delivers_civilian_to_refuge() -> None:
+    # civilian 0 in building 0 (entrance node 0); the ambulance (human 1) waits on node 0;
+    # the refuge is building 3, entrance node 4, 200 m away by road
+    prepared = tiny(civilians=[0], ambulance_teams=[0])
+    city = prepared.city
+    rec = Recorder(AgentAction, CycleState)
+    sim = Simulation(calm(), seed=1, cycles=16, prepared=prepared, police="none", sinks=[rec])
+    civ, amb = 0, 1
+    sim.env.run(until=1.5 * sim.dt)  # just after the earthquake (cycle 1)
+    assert sim.humans.building[civ] == 0 and sim.humans.buried[civ] == 0  # intensity 0: nobody buried
+    sim.humans.buried[civ] = 3.0
+    sim.damage.collapse[civ] = 10.0  # a serious injury (SPEC §5 d₀ = 10), so refuge care shows
+
+    sim.run()
+    acts = rec.actions(amb)
+    assert [a.action for a in acts] == ["rescue", "rescue", "rescue", "load", "unload"]
+    assert all(a.target == civ for a in acts)
+    rescues = acts[:3]
+    # one unit of buriedness per cycle, from the first cycle agents may act
+    assert [a.detail for a in rescues] == ["buriedness=2", "buriedness=1", "buriedness=0"]
+    assert [a.cycle for a in rescues] == [3, 4, 5]
+    load, unload = acts[3], acts[4]
+    assert load.cycle == 5
+    # loading takes a cycle, then 200 m at 40 m per cycle
+    assert unload.time == pytest.approx(load.time + sim.dt + 200.0 / AGENT_SPEED)
+    assert unload.detail == "refuge=3"
+
+    assert sim.humans.building[civ] in city.refuges and sim.humans.building[civ] == 3
+    assert sim.alive[civ] and sim.humans.buried[civ] == 0 and sim.humans.carried_by[civ] == -1
+    assert sim.carrying == {}
+    # while carried it was with the ambulance; the civilian never walked a road itself
+    assert all(h != civ for walks in sim.road_walkers.values() for _, h in walks)
+    # in the refuge the damage stops growing: HP lost per cycle shrinks to nothing
+    hp = {e.cycle: int(e.human_hp[civ]) for e in rec.events if isinstance(e, CycleState)}
+    loss = {c: hp[c - 1] - hp[c] for c in hp if c - 1 in hp}
+    before = [loss[c] for c in range(3, unload.cycle + 1)]
+    after = [loss[c] for c in range(unload.cycle + 1, 17)]
+    assert min(before) >= 10 and before == sorted(before)  # untreated, a serious injury costs ≥ 10 HP a cycle, growing
+    assert after == sorted(after, reverse=True) and after[-1] == 0
+
+
+# ---- a fire brigade lowers the fire's energy ----------------------------------------------
+def test_fire_brigade_lowers_fire_energy_against_no_responders() -> None:
+    # brigade on node 1, the entrance of building 1, which burns from cycle 1
+    prepared = tiny(fire_brigades=[1], fire_points=[1])
+    building = 1
+    cycles = 12
+
+    with_brigade = Simulation(calm(), seed=4, cycles=cycles, prepared=prepared, police="none")
+    rec = Recorder(AgentAction)
+    with_brigade.bus.subscribe(rec)
+    first = with_brigade.agents_start_time()
+    with_brigade.env.run(until=first - 0.5)
+    assert with_brigade.burning_mask()[building]
+    e0 = float(with_brigade.fire_state.energy[building])
+    with_brigade.env.run(until=first + 0.5)
+    # the first pour is a full 3000 units on a burning building, with no fire step in between
+    assert rec.actions()[0].action == "extinguish" and rec.actions()[0].target == building
+    # (each unit removes ``water_energy`` from a burning building: SPEC §4 says 20, the model's calibrated value is used)
+    removed = POUR_PER_CYCLE * with_brigade.fire_params.water_energy
+    assert float(with_brigade.fire_state.energy[building]) == pytest.approx(e0 - removed)
+    with_brigade.run()
+
+    alone = Simulation(calm(), seed=4, cycles=cycles, prepared=prepared, responders="none")
+    alone.run()
+
+    pours = [a for a in rec.actions() if a.action == "extinguish"]
+    assert pours and all(a.target == building for a in pours)
+    water = [float(a.detail.removeprefix("water=")) for a in pours]
+    assert max(water) <= POUR_PER_CYCLE and sum(water) <= TANK
+    assert len({a.cycle for a in pours}) == len(pours)  # at most one pour a cycle
+    fs, free = with_brigade.fire_state, alone.fire_state
+    assert fs.energy[building] < free.energy[building]
+    assert BURNING_HEAVY <= free.fieryness[building] <= BURNING_LITTLE  # left alone it still burns
+    assert not BURNING_HEAVY <= fs.fieryness[building] <= BURNING_LITTLE  # put out
+    assert fs.fuel[building] > free.fuel[building]  # and less of it burnt
+
+
+# ---- determinism --------------------------------------------------------------------------
+def test_same_seed_same_digest_on_tiny_map() -> None:
+    prepared = prepare_city(make_tiny_city(), free_police=1, seed=0)
+    runs = [Simulation(Scenario(), seed=s, cycles=40, prepared=prepared).run() for s in (5, 5, 6)]
+    assert runs[0].digest == runs[1].digest
+    assert runs[0].score_series == runs[1].score_series and runs[0].event_counts == runs[1].event_counts
+    assert runs[0].digest != runs[2].digest
+
+
+def test_same_seed_same_digest_on_default_scenario() -> None:
+    scenario = load_scenario(None)
+    runs = [Simulation(scenario, seed=s, cycles=40).run() for s in (1, 1, 2)]
+    assert runs[0].digest == runs[1].digest
+    assert runs[0].events == runs[1].events and runs[0].score_series == runs[1].score_series
+    assert runs[0].digest != runs[2].digest

@@ -1,0 +1,333 @@
+"""analysis: MCAP -> tables, summary, plots, CLI output; truncated and killed recordings; bad input."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pytest
+from conftest import make_tiny_city
+
+from rescue_des import analysis, load_scenario, run
+from rescue_des.city.prepared import prepare_city
+from rescue_des.errors import RecordingError
+from rescue_des.police.features import FEATURE_NAMES
+from rescue_des.record.mcap_sink import McapSink
+from rescue_des.record.synthetic import human_kinds, synthetic_events, synthetic_meta
+from rescue_des.world import POLICE_FORCE
+
+CYCLES = 30
+PNG = b"\x89PNG\r\n\x1a\n"
+SUMMARY_KEYS = {
+    "file",
+    "scenario",
+    "seed",
+    "version",
+    "cycles",
+    "last_cycle",
+    "partial",
+    "partial_reason",
+    "complete",
+    "rows",
+    "event_counts",
+    "police",
+    "decisions",
+    "coefficient_updates",
+    "reward",
+    "signals",
+    "score",
+    "final",
+    "messages",
+}
+POLICE_KEYS = {
+    "police_index",
+    "agent",
+    "decisions",
+    "reasons",
+    "coefficient_updates",
+    "clear_steps",
+    "cleared_m2",
+    "roads_cleared",
+    "paths_cleared",
+    "paths_cleared_from",
+    "decisions_completed",
+    "mean_cycles_to_clear",
+    "mean_cycles_between_decisions",
+    "final_alpha",
+    "final_alpha_from",
+    "reward",
+    "signals",
+}
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    path = tmp_path_factory.mktemp("analysis") / "r.mcap"
+    result = run(load_scenario(None), seed=1, cycles=CYCLES, mcap=path, police="expert")
+    return path, result
+
+
+@pytest.fixture(scope="module")
+def rec(recorded):
+    return analysis.load(recorded[0])
+
+
+@pytest.fixture(scope="module")
+def learning(tmp_path_factory):
+    """A synthetic stream with CoefficientUpdates (the learning police may not exist yet) on a tiny city."""
+    prepared = prepare_city(make_tiny_city(), free_police=1, seed=0)
+    kind = human_kinds(prepared)
+    path = tmp_path_factory.mktemp("learning") / "s.mcap"
+    sink = McapSink(path)
+    sink.start(synthetic_meta("tiny", 3, 24), prepared, kind, np.flatnonzero(kind == POLICE_FORCE))
+    events = list(synthetic_events(prepared, cycles=24, seed=3, decide_every=3))
+    for e in events:
+        sink(e)
+    sink.close(True)
+    return analysis.load(path), events
+
+
+def score_cycles(rec) -> list[int]:
+    return rec.score.column("cycle").to_pylist()
+
+
+# ---- tables ---------------------------------------------------------------------------------
+
+
+def test_tables_match_the_run(rec, recorded):
+    _, result = recorded
+    assert not rec.partial and rec.complete and rec.partial_reason == ""
+    assert all(isinstance(t, pa.Table) for t in rec.tables.values())
+    assert rec.decisions.num_rows == result.decisions
+    assert rec.score.num_rows == CYCLES
+    assert score_cycles(rec) == list(range(1, CYCLES + 1))
+    assert rec.messages.num_rows == result.messages
+    assert rec.coefficients.num_rows == result.coefficient_updates == 0
+    assert rec.last_cycle == CYCLES
+    assert np.allclose(rec.score.column("score").to_numpy(), result.score_series)
+    kinds = rec.events.column("kind").to_pylist()
+    assert kinds.count("RoadCleared") == result.event_counts.get("RoadCleared", 0)
+    assert kinds.count("CycleSummary") == CYCLES
+    assert rec.metadata["seed"] == 1 and rec.metadata["cycles"] == CYCLES
+    assert rec.metadata["scenario"] == result.scenario and rec.metadata["version"]
+    assert isinstance(rec.metadata["scenario_config"], dict)
+
+
+def test_nested_fields_are_lists_and_flattened(rec):
+    d = rec.decisions
+    assert pa.types.is_list(d.schema.field("alpha").type)
+    assert pa.types.is_list(d.schema.field("features").type.value_type)
+    for i, name in enumerate(FEATURE_NAMES):
+        flat = d.column(f"alpha_{name}").to_pylist()
+        assert flat == [a[i] for a in d.column("alpha").to_pylist()]
+    first = d.slice(0, 1).to_pylist()[0]
+    chosen = first["features"][first["candidates"].index(first["chosen_path"])]
+    assert [first[f"chosen_{n}"] for n in FEATURE_NAMES] == chosen
+    # no coefficient updates: the table is empty but has its typed columns
+    assert rec.coefficients.num_rows == 0
+    assert rec.coefficients.schema.field(f"alpha_after_{FEATURE_NAMES[0]}").type == pa.float64()
+    cleared = rec.events_of("RoadCleared")
+    assert cleared.column_names == ["time", "cycle", "agent", "road", "cleared_m2", "remaining_m2"]
+    assert rec.log.num_rows > 0 and rec.log.column("time").to_pylist()[0] >= 0
+
+
+def test_learning_recording_has_coefficients_and_rewards(learning):
+    rec, events = learning
+    updates = [e for e in events if e.kind == "CoefficientUpdate"]
+    assert rec.coefficients.num_rows == len(updates) > 0
+    assert rec.coefficients.column("signal_reward").to_pylist() == [u.signals["reward"] for u in updates]
+    s = analysis.summarize(rec)
+    assert s["reward"]["count"] == len(updates) == s["signals"]["reward"]["count"]
+    assert s["reward"]["mean"] == pytest.approx(np.mean([u.signals["reward"] for u in updates]))
+    for p in s["police"]:
+        mine = [u for u in updates if u.police_index == p["police_index"]]
+        if mine:
+            assert p["final_alpha_from"] == "coefficients"
+            assert list(p["final_alpha"].values()) == pytest.approx(list(mine[-1].alpha_after))
+            assert p["reward"]["count"] == len(mine)
+    # the tiny city cannot be rebuilt from the recorded scenario: paths come from the decisions
+    assert {p["paths_cleared_from"] for p in s["police"]} == {"decisions"}
+    assert analysis.plot(rec, rec.path.parent / "plots")
+
+
+# ---- summary --------------------------------------------------------------------------------
+
+
+def test_summary_figures(rec, recorded):
+    _, result = recorded
+    s = analysis.summarize(rec)
+    assert set(s) >= SUMMARY_KEYS
+    json.dumps(s, allow_nan=False)  # JSON-ready
+    assert s["partial"] is False and s["decisions"] == result.decisions
+    assert len(s["police"]) == rec.metadata["police"]
+    for p in s["police"]:
+        assert set(p) >= POLICE_KEYS
+        assert p["final_alpha_from"] in ("decisions", None)
+        assert p["reward"]["count"] == 0 and p["reward"]["mean"] is None
+        assert p["paths_cleared_from"] == "city"  # the default city is rebuilt from the metadata
+        assert p["paths_cleared"] <= p["roads_cleared"] <= p["clear_steps"]
+    assert sum(p["decisions"] for p in s["police"]) == result.decisions
+    assert sum(p["clear_steps"] for p in s["police"]) == result.event_counts.get("RoadCleared", 0)
+    assert set(s["score"]) == {"cycle", "score", "score_rsl21", "civilians_alive"}
+    assert s["score"]["cycle"] == list(range(1, CYCLES + 1))
+    assert s["final"]["score"] == pytest.approx(result.score)
+    assert s["final"]["civilians_alive"] == result.civilians_alive
+    msgs = s["messages"]
+    assert sum(m["sent"] for m in msgs.values()) == result.messages
+    assert sum(m["delivered"] for m in msgs.values()) == result.messages_delivered
+    for m in msgs.values():
+        assert sum(m["status"].values()) == m["sent"]
+        assert m["dropped"] == m["sent"] - m["delivered"] + m["lost_receivers"]
+
+
+def test_paths_without_the_city_come_from_decisions(rec):
+    s = analysis.summarize(rec, city=None)
+    rec_no_city = dataclasses.replace(rec, metadata={**rec.metadata, "scenario_config": None}, _road_path=None)
+    fallback = analysis.summarize(rec_no_city)
+    for with_city, without in zip(s["police"], fallback["police"], strict=True):
+        assert without["paths_cleared_from"] == "decisions"
+        assert without["roads_cleared"] == with_city["roads_cleared"]
+        assert without["paths_cleared"] <= with_city["decisions"]
+
+
+# ---- plots and output -----------------------------------------------------------------------
+
+
+def test_plots_are_pngs(rec, tmp_path):
+    paths = analysis.plot(rec, tmp_path / "plots")
+    assert [p.name for p in paths] == ["score.png", "alpha.png", "messages.png", "decisions.png"]
+    for p in paths:
+        assert p.read_bytes()[:8] == PNG and p.stat().st_size > 10_000
+
+
+def test_main_json_prints_one_object(recorded, tmp_path, capsys):
+    path, result = recorded
+    assert analysis.main(path, as_json=True, plots=tmp_path / "p") == 0
+    out = capsys.readouterr()
+    s = json.loads(out.out)
+    assert set(s) >= SUMMARY_KEYS and s["decisions"] == result.decisions
+    assert [Path(p).name for p in s["plots"]] == ["score.png", "alpha.png", "messages.png", "decisions.png"]
+    assert "partial" not in out.err
+
+
+def test_main_prints_tables(recorded, capsys):
+    assert analysis.main(recorded[0], as_json=False, plots=None) == 0
+    out = capsys.readouterr().out
+    for title in ("Police", "Final α", "Messages", "virtual_city"):
+        assert title in out
+    assert "partial recording" not in out
+
+
+# ---- partial recordings ---------------------------------------------------------------------
+
+
+def test_truncated_copy_is_partial(rec, recorded, tmp_path, capsys):
+    data = recorded[0].read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    head = analysis.load(cut)
+    assert head.partial and not head.complete and head.end is None
+    assert 0 < head.score.num_rows < rec.score.num_rows
+    assert score_cycles(head) == list(range(1, head.score.num_rows + 1))
+    assert head.decisions.num_rows < rec.decisions.num_rows
+    assert head.metadata == rec.metadata
+    s = analysis.summarize(head)
+    assert s["partial"] and s["last_cycle"] == head.last_cycle < CYCLES
+    assert analysis.main(cut, as_json=False, plots=None) == 0
+    assert f"partial recording: read up to cycle {head.last_cycle}" in capsys.readouterr().out
+    assert analysis.main(cut, as_json=True, plots=None) == 0
+    out = capsys.readouterr()
+    assert json.loads(out.out)["partial"] is True
+    assert f"partial recording: read up to cycle {head.last_cycle}" in out.err
+
+
+KILLED = "import sys\nfrom rescue_des import load_scenario, run\nrun(load_scenario(None), seed=1, cycles=300, mcap=sys.argv[1], police='expert')\n"
+
+
+def test_sigkilled_run_loads_as_a_prefix(tmp_path):
+    path = tmp_path / "killed.mcap"
+    repo = Path(__file__).resolve().parents[1]
+    proc = subprocess.Popen(
+        [sys.executable, "-c", KILLED, str(path)], cwd=repo, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and proc.poll() is None:
+            if path.exists() and path.stat().st_size > 150_000:  # the whole run writes ~400 kB
+                break
+            time.sleep(0.01)
+        assert proc.poll() is None, "the run ended before it could be killed"
+        assert path.exists() and path.stat().st_size > 150_000
+        os.kill(proc.pid, signal.SIGKILL)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait(timeout=30)
+    assert proc.returncode == -signal.SIGKILL
+    rec = analysis.load(path)
+    assert rec.partial and rec.end is None
+    cycles = score_cycles(rec)
+    assert 0 < len(cycles) < 300
+    assert cycles == list(range(1, len(cycles) + 1))
+    s = analysis.summarize(rec)
+    assert s["partial"] and s["last_cycle"] >= cycles[-1]
+
+
+# ---- bad input ------------------------------------------------------------------------------
+
+
+def _missing(tmp_path: Path) -> Path:
+    return tmp_path / "nope.mcap"
+
+
+def _empty(tmp_path: Path) -> Path:
+    p = tmp_path / "empty.mcap"
+    p.write_bytes(b"")
+    return p
+
+
+def _text(tmp_path: Path) -> Path:
+    p = tmp_path / "notes.mcap"
+    p.write_text("this is not a recording\n")
+    return p
+
+
+def _folder(tmp_path: Path) -> Path:
+    p = tmp_path / "dir.mcap"
+    p.mkdir()
+    return p
+
+
+def _header_only(tmp_path: Path) -> Path:
+    p = tmp_path / "header.mcap"
+    p.write_bytes(analysis.MCAP_MAGIC + b"\x01\x02")
+    return p
+
+
+@pytest.mark.parametrize(
+    ("make", "words"),
+    [
+        (_missing, "not found"),
+        (_empty, "empty file"),
+        (_text, "not an MCAP file"),
+        (_folder, "is a folder"),
+        (_header_only, "not a rescue_des recording"),
+    ],
+)
+def test_bad_input_is_a_recording_error(tmp_path, make, words):
+    path = make(tmp_path)
+    with pytest.raises(RecordingError) as info:
+        analysis.load(path)
+    message = str(info.value)
+    assert path.name in message and words in message and "expected" in message
+    assert "\n" not in message
+    with pytest.raises(RecordingError):
+        analysis.main(path, as_json=True, plots=None)
