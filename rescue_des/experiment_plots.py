@@ -7,10 +7,10 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from rescue_des.police.features import FEATURE_NAMES  # noqa: E402
+from rescue_des.police.features import FEATURE_NAMES
 
 
 def learning_curve(chains, out: str | Path, title: str, reference: dict | None = None) -> Path:
