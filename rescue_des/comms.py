@@ -31,6 +31,35 @@ class Item:
     seen: float = 0.0  # when the sender learned it
 
 
+class Packet(list):
+    """The items of one message, with the arrays every receiver needs built once per message."""
+
+    _roads: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+    _fires: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    def road_states(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(roads, passable, seen) of the blockade and cleared items."""
+        if self._roads is None:
+            its = [it for it in self if it.topic in ("blockade", "cleared")]
+            self._roads = (
+                np.fromiter((it.subject for it in its), np.int64, len(its)),
+                np.fromiter((it.topic == "cleared" for it in its), bool, len(its)),
+                np.fromiter((it.seen for it in its), float, len(its)),
+            )
+        return self._roads
+
+    def fires(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(buildings, fieryness, seen) of the fire items."""
+        if self._fires is None:
+            its = [it for it in self if it.topic == "fire"]
+            self._fires = (
+                np.fromiter((it.subject for it in its), np.int64, len(its)),
+                np.fromiter((int(it.value) for it in its), np.int8, len(its)),
+                np.fromiter((it.seen for it in its), float, len(its)),
+            )
+        return self._fires
+
+
 def message_size(items: Sequence[Item]) -> int:
     return HEADER_BYTES + ITEM_BYTES * len(items)
 
@@ -118,6 +147,7 @@ class Comms:
 
     def _schedule(self, sender, channel, topic, items, size, receivers, delay_cycles) -> None:
         sent = float(self.env.now)
+        items = Packet(items)
         timeout = self.env.timeout(delay_cycles * self.dt)
         timeout.callbacks.append(lambda _e: self._arrive(sender, channel, topic, items, size, receivers, sent))
 

@@ -32,6 +32,7 @@ from rescue_des.world import CIVILIAN, KIND_NAMES, Humans, Roads, make_humans
 Responders = Literal["all", "none"]
 PoliceMode = Literal["uniform", "expert", "belbic", "prl", "none"]
 HP_START = 10000
+REWARD_HORIZON_CYCLES = 20  # an opened path's reward counts the traffic of the next 20 cycles
 
 
 @dataclass
@@ -167,10 +168,13 @@ class Simulation(AgentWorldAPI):
         self.cleared_log.append((self.now, police.index, path, len(requesters)))
         police.pending_rewards.append((self.now, path, frozenset(requesters)))
 
-    def settle_rewards(self, police) -> None:
-        """Give the police's learner the reward of every path it opened since its last decision."""
-        pending, police.pending_rewards = police.pending_rewards, []
-        for t_clear, path, requesters in pending:
+    def settle_rewards(self, police, final: bool = False) -> None:
+        """Give the police's learner the reward of every path it opened at least ``REWARD_HORIZON``
+        cycles ago (the traffic an opened road lets through takes time to come); all at the end."""
+        horizon = REWARD_HORIZON_CYCLES * self.dt
+        due = [p for p in police.pending_rewards if final or p[0] + horizon <= self.now]
+        police.pending_rewards = [p for p in police.pending_rewards if p not in due]
+        for t_clear, path, requesters in due:
             reward, parts = self.path_reward(path, t_clear, requesters)
             police.emit_learning(police.learner.on_cleared(police, path, reward, parts))
 
@@ -429,7 +433,7 @@ class Simulation(AgentWorldAPI):
         """At the end of a run every pending reward is settled, so no opened path goes unpaid."""
         for police in self.police:
             if hasattr(police, "pending_rewards"):
-                self.settle_rewards(police)
+                self.settle_rewards(police, final=True)
 
     def _result(self, wall: float) -> RunResult:
         last = self.samples[-1]

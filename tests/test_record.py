@@ -168,13 +168,19 @@ def test_rrd_temporal_rows(files, stream, prepared):
     n_states = counts["CycleState"]
     states = [e for e in stream if isinstance(e, ev.CycleState)]
 
+    # buildings and blockades get a row when they change (the first state, then each change)
+    def changes(arrays):
+        return [k for k, a in enumerate(arrays) if k == 0 or not np.array_equal(a, arrays[k - 1])]
+
+    fier_changes = changes([np.asarray(e.fieryness) for e in states])
     colours = table[("city/buildings", False)]["LineStrips2D:colors"]
-    assert len(colours) == n_states
+    assert 1 < len(colours) == len(fier_changes) <= n_states
     assert all(len(row) == prepared.city.n_buildings for row in colours)
+    block_changes = changes([np.asarray(e.block_width, np.float32) for e in states])
     blockades = table[("city/blockades", False)]
-    assert len(blockades["LineStrips2D:radii"]) == n_states
-    for row, state in zip(blockades["LineStrips2D:radii"], states, strict=True):
-        on = state.block_width[state.block_width > 0]
+    assert 1 < len(blockades["LineStrips2D:radii"]) == len(block_changes)
+    for row, k in zip(blockades["LineStrips2D:radii"], block_changes, strict=True):
+        on = states[k].block_width[states[k].block_width > 0]
         assert np.allclose(row, np.maximum(on / 2, 0.2))  # radius follows the block width
 
     kind = human_kinds(prepared)

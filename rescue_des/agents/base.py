@@ -14,7 +14,7 @@ from collections.abc import Callable, Generator
 import numpy as np
 
 from rescue_des.agents.belief import Belief
-from rescue_des.comms import Item
+from rescue_des.comms import Item, Packet
 from rescue_des.events import AgentAction
 from rescue_des.world import KIND_NAMES
 
@@ -108,36 +108,38 @@ class Agent:
     def hear(self, items, t: float) -> None:
         """A message arrived: fold its items into the belief (newer knowledge wins)."""
         b = self.belief
-        road_items = [it for it in items if it.topic in ("blockade", "cleared")]
-        if road_items:
-            roads = np.fromiter((it.subject for it in road_items), np.int64, len(road_items))
-            ok = np.fromiter((it.topic == "cleared" for it in road_items), bool, len(road_items))
-            seen = np.fromiter((it.seen for it in road_items), float, len(road_items))
+        packet = items if isinstance(items, Packet) else Packet(items)
+        roads, ok, seen = packet.road_states()
+        if len(roads):
             b.learn_roads_at(roads, ok, seen)
-        for it in items:
-            if it.topic in ("blockade", "cleared"):
-                if it.topic == "cleared":
-                    b.drop_requests([it.subject])
-                    for agent, (road, _, _) in list(b.locked.items()):
-                        if road == it.subject:
-                            del b.locked[agent]
-            elif it.topic == "fire":
-                b.learn_fires(np.array([it.subject]), np.array([int(it.value)], np.int8), it.seen)
-            elif it.topic == "buried":
+            cleared = set(roads[ok].tolist())
+            if cleared:
+                b.drop_requests(cleared)
+                for agent, (road, _, _) in list(b.locked.items()):
+                    if road in cleared:
+                        del b.locked[agent]
+        buildings, fieryness, fire_seen = packet.fires()
+        if len(buildings):
+            b.learn_fires(buildings, fieryness, fire_seen)
+        for it in packet:
+            topic = it.topic
+            if topic in ("blockade", "cleared", "fire"):
+                continue
+            if topic == "buried":
                 if it.subject not in b.dead:
                     b.learn_buried(it.subject, it.extra, it.value, it.seen)
-            elif it.topic == "dead":
+            elif topic == "dead":
                 b.dead.add(it.subject)
                 b.buried.pop(it.subject, None)
-            elif it.topic == "rescuing":
+            elif topic == "rescuing":
                 b.rescuing[int(it.extra)] = (it.subject, it.seen)
-            elif it.topic in ("clear_request", "locked"):
+            elif topic in ("clear_request", "locked"):
                 b.locked[int(it.extra)] = (it.subject, int(it.value), it.seen)
                 b.add_request(it.subject, int(it.extra))
                 b.learn_roads(np.array([it.subject]), np.array([False]), it.seen)
-            elif it.topic == "unlocked":
+            elif topic == "unlocked":
                 b.locked.pop(int(it.extra), None)
-        self.on_heard(items)
+        self.on_heard(packet)
 
     def on_heard(self, items) -> None:
         """Hook for agents that react to news (police re-deciding)."""
@@ -176,8 +178,8 @@ class Agent:
             self._matrix_version = b.version
             self._plan_matrix = graph.masked(b.blocked_mask(), out=self._plan_matrix)
         key = (b.version, target)
-        if key == self._plan_key and self._route is not None and self._route_from == self.node:
-            return self._route
+        if key == self._plan_key and self._route_from == self.node:
+            return self._route  # None too: unreachable until the belief changes
         self._plan_key = key
         self._route = graph.route(self.node, target, b.blocked_mask(), matrix=self._plan_matrix)
         self._route_from = self.node

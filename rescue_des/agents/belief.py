@@ -64,8 +64,10 @@ class Belief:
         if np.any((old == 0) != (value == 0)):
             self.version += 1
 
-    def learn_fires(self, buildings: np.ndarray, fieryness: np.ndarray, t: float) -> np.ndarray:
+    def learn_fires(self, buildings: np.ndarray, fieryness: np.ndarray, t) -> np.ndarray:
+        """Record fieryness learned at time ``t`` (a number, or one time per building)."""
         newer = self.fire_seen[buildings] <= t
+        t = t[newer] if np.ndim(t) else t
         buildings, fieryness = buildings[newer], fieryness[newer]
         changed = buildings[self.fieryness[buildings] != fieryness]
         self.fieryness[buildings] = fieryness

@@ -100,7 +100,7 @@ class PoliceForce(Agent):
         order = np.argsort(-v, kind="stable")[:TOP_CANDIDATES]
         if k not in order:
             order = np.concatenate([[k], order[:-1]])
-        self.learner.on_decision(c[k], k, float(v[k]), sim.cycle)
+        self.learner.on_decision(c[k], k, float(v[k]), sim.cycle, path=int(cand[k]))
         self.decisions += 1
         sim.emit(
             Decision(

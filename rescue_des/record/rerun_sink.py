@@ -151,6 +151,9 @@ class RerunSink:
         )
         self._road_width = np.asarray(city.road_width, np.float32)
         self._now = None
+        self._series: dict[str, tuple[list[float], list[int], list[float]]] = {}
+        self._last_fieryness: np.ndarray | None = None
+        self._last_block: np.ndarray | None = None
         self._last_flush_cycle = 0
         extent = self._log_static(meta)
         if self.blueprint:
@@ -242,6 +245,7 @@ class RerunSink:
             return
         if not complete:
             rec.log("log", rr.TextLog("run stopped before its last cycle", level=rr.TextLogLevel.ERROR))
+        self._send_series()
         rec.send_property("outcome", rr.AnyValues(complete=bool(complete)))
         rec.flush()
         rec.disconnect()  # writes the footer
@@ -267,15 +271,20 @@ class RerunSink:
     def _cycle_state(self, e: ev.CycleState) -> None:
         rec = self.rec
         fier = np.clip(np.asarray(e.fieryness, np.int64), 0, len(FIERYNESS_COLOURS) - 1)
-        rec.log("city/buildings", rr.LineStrips2D.from_fields(colors=FIERYNESS_COLOURS[fier]))
+        # buildings and blockades are logged when they change: the viewer shows the latest row
+        if self._last_fieryness is None or not np.array_equal(fier, self._last_fieryness):
+            rec.log("city/buildings", rr.LineStrips2D.from_fields(colors=FIERYNESS_COLOURS[fier]))
+            self._last_fieryness = fier
         block = np.asarray(e.block_width, np.float32)
-        on = np.flatnonzero(block > 0)
-        rec.log(
-            "city/blockades",
-            rr.LineStrips2D(
-                self._road_strips[on], radii=np.maximum(block[on] / 2, 0.2), colors=BLOCKADE_COLOUR, draw_order=12.0
-            ),
-        )
+        if self._last_block is None or not np.array_equal(block, self._last_block):
+            on = np.flatnonzero(block > 0)
+            rec.log(
+                "city/blockades",
+                rr.LineStrips2D(
+                    self._road_strips[on], radii=np.maximum(block[on] / 2, 0.2), colors=BLOCKADE_COLOUR, draw_order=12.0
+                ),
+            )
+            self._last_block = block
         xy = np.asarray(e.human_xy, np.float32)
         hp = np.asarray(e.human_hp, np.float64)
         buried = np.asarray(e.human_buried) > 0
@@ -292,26 +301,44 @@ class RerunSink:
             colours[h <= 0] = DEAD
             rec.log(f"agents/{KIND_NAMES[k]}", rr.Points2D.from_fields(positions=xy[members], colors=colours))
         if e.cycle - self._last_flush_cycle >= self.flush_cycles:
+            self._send_series()
             rec.flush(timeout_sec=0.0)  # hand the batched rows to the file: a kill loses at most flush_cycles
             self._last_flush_cycle = e.cycle
 
+    def _series_point(self, entity: str, e: ev.Event, value: float) -> None:
+        """Scalars are buffered and sent as columns (one call per series per flush, not per value)."""
+        times, cycles, values = self._series.setdefault(entity, ([], [], []))
+        times.append(float(e.time))
+        cycles.append(int(e.cycle))
+        values.append(float(value))
+
+    def _send_series(self) -> None:
+        for entity, (times, cycles, values) in self._series.items():
+            if values:
+                self.rec.send_columns(
+                    entity,
+                    indexes=[rr.TimeColumn("sim_time", duration=times), rr.TimeColumn("cycle", sequence=cycles)],
+                    columns=rr.Scalars.columns(scalars=values),
+                )
+        self._series = {}
+
     def _score(self, e: ev.ScoreSample) -> None:
         for name, attr in SCORE_FIELDS:
-            self.rec.log(f"score/{name}", rr.Scalars(float(getattr(e, attr))))
+            self._series_point(f"score/{name}", e, getattr(e, attr))
 
-    def _alpha(self, police: int, alpha) -> None:
+    def _alpha(self, e: ev.Event, police: int, alpha) -> None:
         for name, a in zip(FEATURE_NAMES, alpha, strict=False):
-            self.rec.log(f"police/{police}/alpha/{name}", rr.Scalars(float(a)))
+            self._series_point(f"police/{police}/alpha/{name}", e, a)
 
     def _decision(self, e: ev.Decision) -> None:
         paths = self.prepared.paths
         roads = paths.members(e.chosen_path) if 0 <= e.chosen_path < paths.n_paths else np.zeros(0, np.int64)
         self.rec.log(f"police/{e.police_index}/target", rr.LineStrips2D.from_fields(strips=self._road_strips[roads]))
-        self._alpha(e.police_index, e.alpha)
+        self._alpha(e, e.police_index, e.alpha)
         self._text(e, f"decisions/{e.police_index}")
 
     def _update(self, e: ev.CoefficientUpdate) -> None:
-        self._alpha(e.police_index, e.alpha_after)
+        self._alpha(e, e.police_index, e.alpha_after)
         self._text(e, f"decisions/{e.police_index}")
 
     def _text(self, e: ev.Event, entity: str = "log") -> None:

@@ -29,7 +29,7 @@ class FixedCoefficients:
     method: str
     alpha: np.ndarray = field(default_factory=lambda: np.ones(N_FEATURES))
 
-    def on_decision(self, features: np.ndarray, chosen: int, value: float, cycle: int) -> None:
+    def on_decision(self, features: np.ndarray, chosen: int, value: float, cycle: int, path: int | None = None) -> None:
         """Fixed sets do not learn."""
 
     def on_cycle(self, police, cycle: int) -> dict | None:
