@@ -1,0 +1,106 @@
+"""Learning chains and executors: carry-over, resume after an interruption, identical results anywhere."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from rescue_des import load_scenario
+from rescue_des.experiments import ChainSpec, execute, run_chain, welch
+from rescue_des.police.coefficients import load_coefficients
+from rescue_des.seeding import chain_seed
+
+CYCLES = 25
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario(None)
+
+
+def test_chain_carries_coefficients_over(scenario, tmp_path):
+    chain = run_chain(ChainSpec(scenario, "prl", 3, str(tmp_path), record="none", cycles=CYCLES))
+    assert [r["run"] for r in chain.rows] == [1, 2, 3]
+    assert [r["seed"] for r in chain.rows] == [chain_seed(scenario.run.seed, k) for k in (1, 2, 3)]
+    stores = [load_coefficients(tmp_path / "coefficients" / f"run-{k:03d}.json") for k in (1, 2, 3)]
+    # run k+1 starts where run k ended: its first decisions use run k's final α
+    from rescue_des.engine import Simulation
+
+    sim = Simulation(scenario, seed=chain.rows[1]["seed"], cycles=CYCLES, police="prl", coefficients=stores[0])
+    start = {p.index: p.learner.alpha.tolist() for p in sim.police}
+    assert start == {int(k): v["alpha"] for k, v in stores[0]["police"].items()}
+    assert any(r["coefficient_updates"] > 0 for r in chain.rows)
+    assert stores[2]["police"] != stores[0]["police"]
+
+
+def test_resume_continues_as_if_never_interrupted(scenario, tmp_path):
+    whole = run_chain(ChainSpec(scenario, "belbic", 4, str(tmp_path / "whole"), record="none", cycles=CYCLES))
+    run_chain(ChainSpec(scenario, "belbic", 2, str(tmp_path / "cut"), record="none", cycles=CYCLES))
+    seen = []
+    resumed = run_chain(
+        ChainSpec(scenario, "belbic", 4, str(tmp_path / "cut"), record="none", cycles=CYCLES, resume=True),
+        on_row=seen.append,
+    )
+    assert [r.get("resumed", False) for r in seen] == [True, True, False, False]
+    assert [r["digest"] for r in resumed.rows] == [r["digest"] for r in whole.rows]
+    assert [r["alpha_mean"] for r in resumed.rows] == [r["alpha_mean"] for r in whole.rows]
+
+
+def test_resume_refuses_another_chain(scenario, tmp_path):
+    run_chain(ChainSpec(scenario, "prl", 1, str(tmp_path), record="none", cycles=CYCLES))
+    with pytest.raises(Exception, match="use another --out"):
+        run_chain(ChainSpec(scenario, "belbic", 2, str(tmp_path), record="none", cycles=CYCLES, resume=True))
+
+
+def test_learn_killed_mid_chain_resumes(tmp_path):
+    out = tmp_path / "chain"
+    cmd = [sys.executable, "-m", "rescue_des", "learn", "--method", "prl", "--runs", "4", "--cycles", "40",
+           "--record", "none", "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=tmp_path)
+    results = out / "results.json"
+    deadline = time.time() + 120
+    while time.time() < deadline and proc.poll() is None:
+        if results.exists() and len(json.loads(results.read_text())["rows"]) >= 1:
+            break
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done = len(json.loads(results.read_text())["rows"])
+    assert 1 <= done < 4
+    again = subprocess.run([*cmd, "--resume"], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert again.returncode == 0, again.stderr
+    rows = json.loads(results.read_text())["rows"]
+    assert [r["run"] for r in rows] == [1, 2, 3, 4]
+    assert again.stdout.count("(resumed)") == done
+    fresh = run_chain(ChainSpec(load_scenario(None), "prl", 4, str(tmp_path / "fresh"), record="none", cycles=40))
+    assert [r["digest"] for r in rows] == [r["digest"] for r in fresh.rows]
+
+
+def test_process_pool_and_dask_give_identical_results(scenario, tmp_path):
+    def specs(root):
+        return [
+            ChainSpec(scenario, "uniform", 2, str(tmp_path / root / "u"), record="none", cycles=CYCLES),
+            ChainSpec(scenario, "prl", 2, str(tmp_path / root / "p"), gamma=0.2, record="none", cycles=CYCLES),
+        ]
+
+    serial = execute(specs("serial"), jobs=1)
+    pool = execute(specs("pool"), jobs=2)
+    dask = execute(specs("dask"), jobs=2, scheduler="local")
+    for a, b, c in zip(serial, pool, dask, strict=True):
+        assert a.spec_name == b.spec_name == c.spec_name
+        assert [r["digest"] for r in a.rows] == [r["digest"] for r in b.rows] == [r["digest"] for r in c.rows]
+        assert a.scores == b.scores == c.scores
+
+
+def test_welch_matches_hand_computation():
+    a, b = [1.0, 2.0, 3.0, 4.0], [2.0, 4.0, 6.0, 8.0]
+    # means 2.5 and 5, sample variances 5/3 and 20/3, n = 4: t = -2.5 / sqrt((5/3 + 20/3) / 4)
+    t, p = welch(a, b)
+    assert t == pytest.approx(-2.5 / ((5 / 3 + 20 / 3) / 4) ** 0.5)
+    assert 0 < p < 1
