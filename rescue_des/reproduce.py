@@ -44,7 +44,9 @@ def reproduce_belbic(
     """A BELBIC learning chain on the paper's setting; the score of each run beside Table I."""
     scen = _scenario_or_default(scenario, "belbic_vc.toml")
     spec = ChainSpec(scen, "belbic", runs, str(out / "chain"), record=record, label="belbic", cycles=cycles)
-    (chain,) = execute([spec], jobs=jobs, scheduler=scheduler)
+    # the same seeds with every α = 1: the comparison the learning has to win, run beside it
+    base_spec = ChainSpec(scen, "uniform", runs, str(out / "uniform"), record="none", label="uniform", cycles=cycles)
+    chain, base = execute([spec, base_spec], jobs=jobs, scheduler=scheduler)
     paper = dict(zip(BELBIC_TABLE_I["runs"], BELBIC_TABLE_I["score"], strict=True))
     lines = [
         f"# BELBIC, {scen.name}: score of each run of a learning chain",
@@ -53,20 +55,23 @@ def reproduce_belbic(
         f"{scen.population.fire_brigades} fire brigades, {scen.population.civilians} civilians; seeds derived from "
         f"seed {scen.run.seed} and the run number.",
         "",
-        "| run | our score | civilians alive | α updates | paper (Table I) |",
-        "| --- | --- | --- | --- | --- |",
+        "| run | BELBIC score | civilians alive | α updates | uniform α, same seed | paper (Table I) |",
+        "| --- | --- | --- | --- | --- | --- |",
     ]
-    for row in chain.rows:
+    for row, ref_row in zip(chain.rows, base.rows, strict=True):
         ref = paper.get(row["run"])
         lines.append(
             f"| {row['run']} | {row['score']:.2f} | {row['civilians_alive']} | {row['coefficient_updates']} | "
-            f"{'' if ref is None else f'{ref:.1f} (paper)'} |"
+            f"{ref_row['score']:.2f} | {'' if ref is None else f'{ref:.1f} (paper)'} |"
         )
-    scores = np.array(chain.scores)
+    scores, uniform = np.array(chain.scores), np.array(base.scores)
     first, rest = scores[: min(2, len(scores))].mean(), scores[-min(3, len(scores)) :].mean()
+    t, p = welch(scores, uniform)
     lines += [
         "",
-        f"Mean of the first two runs {first:.2f}, of the last three {rest:.2f}; the paper goes from 47.9 to 61.9.",
+        f"BELBIC mean {scores.mean():.2f} against uniform {uniform.mean():.2f} on the same seeds "
+        f"(Welch t {t:+.2f}, p {p:.3f}); first two runs {first:.2f}, last three {rest:.2f}. "
+        "The paper goes from 47.9 to 61.9.",
         f"Source of the paper's figures: {BELBIC_TABLE_I['source']}.",
     ]
     table = "\n".join(lines) + "\n"
