@@ -60,8 +60,22 @@ def test_resume_refuses_another_chain(scenario, tmp_path):
 
 def test_learn_killed_mid_chain_resumes(tmp_path):
     out = tmp_path / "chain"
-    cmd = [sys.executable, "-m", "rescue_des", "learn", "--method", "prl", "--runs", "4", "--cycles", "40",
-           "--record", "none", "--out", str(out)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "rescue_des",
+        "learn",
+        "--method",
+        "prl",
+        "--runs",
+        "4",
+        "--cycles",
+        "40",
+        "--record",
+        "none",
+        "--out",
+        str(out),
+    ]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=tmp_path)
     results = out / "results.json"
     deadline = time.time() + 120
