@@ -18,13 +18,14 @@ from rerun.chunk import RrdReader
 
 from rescue_des import events as ev
 from rescue_des.city.prepared import prepare_city
+from rescue_des.police.features import FEATURE_NAMES
 from rescue_des.record import schemas
 from rescue_des.record.decoder import JsonDecoderFactory
 from rescue_des.record.describe import describe
 from rescue_des.record.mcap_read import read_mcap, read_mcap_content
 from rescue_des.record.mcap_sink import McapSink
 from rescue_des.record.rerun_sink import RerunSink
-from rescue_des.record.sink import EPOCH_NS, FEATURE_NAMES, MultiSink, RecordingSink, make_meta, recording_id
+from rescue_des.record.sink import EPOCH_NS, MultiSink, RecordingSink, make_meta, recording_id
 from rescue_des.record.synthetic import human_kinds, synthetic_events, synthetic_meta
 from rescue_des.world import KIND_NAMES, POLICE_FORCE
 
@@ -136,11 +137,6 @@ def test_meta_from_a_scenario_and_a_stable_recording_id():
     json.dumps(meta)  # JSON-ready
     assert recording_id(meta) == recording_id(dict(meta))
     assert recording_id(meta) != recording_id({**meta, "seed": 8})
-
-
-def test_feature_names_match_the_police_features():
-    features = pytest.importorskip("rescue_des.police.features")
-    assert tuple(features.FEATURE_NAMES) == FEATURE_NAMES
 
 
 # ---- Rerun ---------------------------------------------------------------------------------

@@ -223,15 +223,14 @@ class Agent:
             if not self.alive:
                 return "dead"
             self.perceive()
-            route = self.plan(target)
+            route = self.plan(target) or self.route_when_locked(target)
             if route is None:
                 return "locked"
             road = route[0]
             if not sim.passable_now()[road]:
-                # it stands at the road's end, so it sees it: the next plan avoids it
-                self.belief.learn_roads(np.array([road]), np.array([False]), sim.now)
-                self.outbox.append(Item("blockade", road, 0.0, seen=sim.now))
-                continue
+                opened = yield from self.meet_blockade(road)
+                if not opened:
+                    continue
             if self.locked_road is not None:
                 self.unlock()
             yield from self.walk_road(road)
@@ -240,6 +239,18 @@ class Agent:
             if keep_going is not None and not keep_going():
                 return "aborted"
         return "arrived"
+
+    def route_when_locked(self, target: int) -> list[int] | None:
+        """No route on the belief: most agents are locked (None); police take the road anyway."""
+        return None
+
+    def meet_blockade(self, road: int) -> Generator:
+        """The next road is impassable. The agent stands at its end, so it sees it: the belief
+        learns it and the next plan avoids it. Returns whether the road is open now."""
+        self.belief.learn_roads(np.array([road]), np.array([False]), self.sim.now)
+        self.outbox.append(Item("blockade", road, 0.0, seen=self.sim.now))
+        return False
+        yield
 
     def be_locked(self, target: int) -> Generator:
         """No route in the belief: ask the police for the first blocked road of the ideal route."""

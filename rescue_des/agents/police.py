@@ -189,25 +189,15 @@ class PoliceForce(Agent):
             sim.note_path_cleared(self, path, requesters)
 
     def travel_clearing(self, target: int) -> Generator:
-        sim = self.sim
-        while self.node != target:
-            if not self.alive:
-                return "dead"
-            self.perceive()
-            route = self.plan(target)
-            if route is None:
-                route = sim.prepared.graph.route(self.node, target, matrix=sim.full_matrix)
-            if route is None:
-                return "unreachable"
-            road = route[0]
-            if not sim.passable_now()[road]:
-                yield from self.clear_road(road)
-            yield from self.walk_road(road)
-            self.perceive()
-            self.flush()
-            if self.worthless:
-                return "aborted"
-        return "arrived"
+        """Police are never locked: they take the shortest road anyway and clear what blocks it."""
+        return (yield from self.travel(target, keep_going=lambda: not self.worthless))
+
+    def route_when_locked(self, target: int) -> list[int] | None:
+        return self.sim.prepared.graph.route(self.node, target, matrix=self.sim.full_matrix)
+
+    def meet_blockade(self, road: int) -> Generator:
+        yield from self.clear_road(road)
+        return True
 
     def clear_road(self, road: int) -> Generator:
         sim = self.sim

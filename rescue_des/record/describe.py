@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rescue_des import events as ev
-from rescue_des.record.sink import FEATURE_NAMES
+from rescue_des.police.features import FEATURE_NAMES
 
 DEBUG, INFO, WARN, ERROR = "DEBUG", "INFO", "WARN", "ERROR"
 #: foxglove.LogLevel numbers

@@ -38,9 +38,10 @@ import rerun as rr
 
 from rescue_des import events as ev
 from rescue_des.city.prepared import PreparedCity
+from rescue_des.police.features import FEATURE_NAMES
 from rescue_des.record.blueprint import make_blueprint
 from rescue_des.record.describe import describe
-from rescue_des.record.sink import EPOCH_NS, FEATURE_NAMES, KIND_LABELS, check_meta, recording_id
+from rescue_des.record.sink import EPOCH_NS, KIND_LABELS, check_meta, recording_id
 from rescue_des.world import KIND_NAMES
 
 APPLICATION_ID = "rescue_des"

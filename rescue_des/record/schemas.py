@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import json
 
+from rescue_des.police.features import FEATURE_NAMES
 from rescue_des.record.describe import N_FIERYNESS
-from rescue_des.record.sink import FEATURE_NAMES
 from rescue_des.world import KIND_NAMES
 
 DRAFT = "https://json-schema.org/draft/2020-12/schema"

@@ -29,17 +29,6 @@ import rescue_des
 from rescue_des.city.prepared import PreparedCity
 from rescue_des.events import Event
 
-#: the eight path characteristics, in ``Decision.alpha`` / ``features`` order (as police/features.py)
-FEATURE_NAMES = (
-    "self_distance",
-    "refuge_distance",
-    "fire_distance",
-    "ambulances",
-    "fire_brigades",
-    "police",
-    "civilians",
-    "requests",
-)
 #: short labels per human kind (world.KIND_NAMES order), e.g. "PF 3"
 KIND_LABELS = ("CIV", "FB", "PF", "AT")
 #: simulated time zero in both recordings: 2026-01-01T00:00:00Z, so tools do not show 1970

@@ -15,7 +15,7 @@ import numpy as np
 
 from rescue_des import events as ev
 from rescue_des.city.prepared import PreparedCity
-from rescue_des.record.sink import FEATURE_NAMES
+from rescue_des.police.features import FEATURE_NAMES
 from rescue_des.world import KIND_NAMES, POLICE_FORCE
 
 HP_FULL = 10_000
