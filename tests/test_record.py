@@ -75,7 +75,8 @@ def rrd_table(path: Path) -> dict[tuple[str, bool], dict[str, list]]:
     """(entity, static) -> column -> values in logging order (rows of every chunk, by row id)."""
     rows: dict[tuple[str, bool], list[tuple[bytes, dict]]] = defaultdict(list)
     for chunk in RrdReader(path).stream():
-        batch = chunk.to_record_batch().to_pydict()
+        record = chunk.to_record_batch()
+        batch = {name: _plain(record.column(name)) for name in record.schema.names}
         ids = batch.pop("rerun.controls.RowId")
         for i, row_id in enumerate(ids):
             rows[(chunk.entity_path.lstrip("/"), chunk.is_static)].append((row_id, {k: v[i] for k, v in batch.items()}))
