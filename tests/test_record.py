@@ -176,9 +176,13 @@ def test_rrd_temporal_rows(files, stream, prepared):
     block_changes = changes([np.asarray(e.block_width, np.float32) for e in states])
     blockades = table[("city/blockades", False)]
     assert 1 < len(blockades["LineStrips2D:radii"]) == len(block_changes)
-    for row, k in zip(blockades["LineStrips2D:radii"], block_changes, strict=True):
-        on = states[k].block_width[states[k].block_width > 0]
-        assert np.allclose(row, np.maximum(on / 2, 0.2))  # radius follows the block width
+    for row, colours, k in zip(
+        blockades["LineStrips2D:radii"], blockades["LineStrips2D:colors"], block_changes, strict=True
+    ):
+        block = states[k].block_width
+        assert np.allclose(row, np.maximum(block / 2, 0.2))  # radius follows the block width
+        alpha = np.asarray(colours, np.uint32) & 0xFF
+        assert np.array_equal(alpha > 0, block > 0)  # roads without debris are transparent
 
     kind = human_kinds(prepared)
     for k, name in enumerate(KIND_NAMES):

@@ -8,7 +8,8 @@ Entities (archetype; S static, T temporal on ``sim_time`` (duration) and ``cycle
                             strip at half scale); T colours by fieryness, one row per CycleState
 - ``city/building_outlines`` LineStrips2D S: the footprints' outlines
 - ``city/refuges``          LineStrips2D S: refuge outlines, labelled
-- ``city/blockades``        LineStrips2D T: roads with debris, radius = block width / 2, per CycleState
+- ``city/blockades``        LineStrips2D S strips (every road); T radii = block width / 2 and colours
+                            (transparent where a road has no debris), when they change
 - ``agents/{kind}``         Points2D S labels ("PF 3"), radii; T positions + colours per CycleState
                             (kind = civilian | fire_brigade | police_force | ambulance_team)
 - ``police/{i}/target``     LineStrips2D T: the roads of the path chosen at the last Decision
@@ -83,25 +84,23 @@ LEVELS = {"DEBUG": rr.TextLogLevel.DEBUG, "INFO": rr.TextLogLevel.INFO, "WARN": 
 BATCHER = dict(flush_tick=datetime.timedelta(days=365), flush_num_bytes=4 << 20, flush_num_rows=4096)
 
 
-def filled_polygons(footprints) -> tuple[list[np.ndarray], np.ndarray]:
+def filled_polygons(footprints, area: np.ndarray, perimeter: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
     """One closed strip per polygon, at half scale about its centroid, with radius ≈ half the inradius.
 
     Drawn that thick, the strip covers a convex footprint from its centre to its edges: Rerun
     has no filled 2D polygon, and this keeps a building one strip (one colour) in one entity.
     """
-    strips, radii = [], np.empty(len(footprints), np.float32)
-    for i, poly in enumerate(footprints):
+    strips = []
+    for poly in footprints:
         p = np.asarray(poly, dtype=np.float64)
         if len(p) > 1 and np.allclose(p[0], p[-1]):
             p = p[:-1]
         c = p.mean(axis=0)
         q = c + 0.5 * (p - c)
         strips.append(np.vstack([q, q[:1]]).astype(np.float32))
-        x, y = p[:, 0], p[:, 1]
-        area = abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))) / 2.0
-        perimeter = np.linalg.norm(p - np.roll(p, -1, axis=0), axis=1).sum()
-        radii[i] = max(area / perimeter, 0.3) if perimeter > 0 else 0.3
-    return strips, radii
+    perimeter = np.asarray(perimeter, dtype=np.float64)
+    ratio = np.divide(area, perimeter, out=np.zeros(len(strips)), where=perimeter > 0)
+    return strips, np.maximum(ratio, 0.3).astype(np.float32)
 
 
 def closed(footprints) -> list[np.ndarray]:
@@ -153,6 +152,7 @@ class RerunSink:
         self._road_width = np.asarray(city.road_width, np.float32)
         self._now = None
         self._series: dict[str, tuple[list[float], list[int], list[float]]] = {}
+        self._agent_rows: dict[int, list[tuple[float, int, np.ndarray, np.ndarray]]] = {}
         self._last_fieryness: np.ndarray | None = None
         self._last_block: np.ndarray | None = None
         self._last_flush_cycle = 0
@@ -184,7 +184,9 @@ class RerunSink:
             ),
             static=True,
         )
-        strips, radii = filled_polygons(city.building_footprint)
+        # blockade geometry never changes: per cycle only radii and colours are sent
+        rec.log("city/blockades", rr.LineStrips2D(self._road_strips, draw_order=12.0), static=True)
+        strips, radii = filled_polygons(city.building_footprint, city.building_ground_area, city.building_perimeter)
         rec.log("city/buildings", rr.LineStrips2D(strips, radii=radii, draw_order=20.0), static=True)
         rec.log(
             "city/building_outlines",
@@ -278,12 +280,11 @@ class RerunSink:
             self._last_fieryness = fier
         block = np.asarray(e.block_width, np.float32)
         if self._last_block is None or not np.array_equal(block, self._last_block):
-            on = np.flatnonzero(block > 0)
+            colours = np.repeat(np.asarray(BLOCKADE_COLOUR, np.uint8)[None], len(block), axis=0)
+            colours[block <= 0, 3] = 0
             rec.log(
                 "city/blockades",
-                rr.LineStrips2D(
-                    self._road_strips[on], radii=np.maximum(block[on] / 2, 0.2), colors=BLOCKADE_COLOUR, draw_order=12.0
-                ),
+                rr.LineStrips2D.from_fields(radii=np.maximum(block / 2, 0.2), colors=colours),
             )
             self._last_block = block
         xy = np.asarray(e.human_xy, np.float32)
@@ -300,7 +301,7 @@ class RerunSink:
                 colours = np.repeat(KIND_COLOURS[k][None], len(members), axis=0)
             colours[buried[members], 3] = 140
             colours[h <= 0] = DEAD
-            rec.log(f"agents/{KIND_NAMES[k]}", rr.Points2D.from_fields(positions=xy[members], colors=colours))
+            self._agent_rows.setdefault(k, []).append((float(e.time), int(e.cycle), xy[members], colours))
         if e.cycle - self._last_flush_cycle >= self.flush_cycles:
             self._send_series()
             rec.flush(timeout_sec=0.0)  # hand the batched rows to the file: a kill loses at most flush_cycles
@@ -314,6 +315,20 @@ class RerunSink:
         values.append(float(value))
 
     def _send_series(self) -> None:
+        """Send the buffered per-cycle rows as columns: one call per entity per flush."""
+        for k, rows in self._agent_rows.items():
+            if rows:
+                self.rec.send_columns(
+                    f"agents/{KIND_NAMES[k]}",
+                    indexes=[
+                        rr.TimeColumn("sim_time", duration=[r[0] for r in rows]),
+                        rr.TimeColumn("cycle", sequence=[r[1] for r in rows]),
+                    ],
+                    columns=rr.Points2D.columns(
+                        positions=np.concatenate([r[2] for r in rows]), colors=np.concatenate([r[3] for r in rows])
+                    ).partition([len(r[2]) for r in rows]),
+                )
+        self._agent_rows = {}
         for entity, (times, cycles, values) in self._series.items():
             if values:
                 self.rec.send_columns(
