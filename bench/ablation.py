@@ -1,4 +1,5 @@
-"""Do the police's choices matter? Mean score over seeds for nobody / no police / uniform / expert.
+"""Do the police's choices matter? Mean score over seeds for nobody / no police / police clearing
+in random order / uniform α / expert α (same seeds for every side).
 
 Runs every (scenario, mode, seed) in one process and prints one table per scenario, with the
 mean, the standard deviation and the civilians alive. A comparison runs all sides in one run.
@@ -39,8 +40,9 @@ def main() -> None:
     for scen in scenarios:
         print(f"\n{scen.name}: seeds {seeds}")
         print(f"{'mode':>10} {'score':>8} {'sd':>6} {'civilians':>9} {'burnt':>6} {'blocked end':>11} {'decisions':>9}")
-        for label, responders, police in MODES:
-            rs = [run(scen, seed=s, responders=responders, police=police) for s in seeds]
+        for label, responders, police, changes in MODES:
+            variant = scen.with_changes(**changes) if changes else scen
+            rs = [run(variant, seed=s, responders=responders, police=police) for s in seeds]
             score = np.array([r.score for r in rs])
             print(
                 f"{label:>10} {score.mean():8.2f} {score.std(ddof=1) if len(rs) > 1 else 0:6.2f} "

@@ -79,10 +79,20 @@ def reproduce_belbic(
     write_text_atomic(out / "table.md", table)
     write_json_atomic(
         out / "results.json",
-        {"experiment": "belbic", "scenario": scen.name, "rows": chain.rows, "paper": BELBIC_TABLE_I},
+        _jsonable(
+            {
+                "experiment": "belbic",
+                "scenario": scen.name,
+                "rows": chain.rows,
+                "uniform_rows": base.rows,
+                "welch_t": t,
+                "welch_p": p,
+                "paper": BELBIC_TABLE_I,
+            }
+        ),
     )
     reference = {"runs": BELBIC_TABLE_I["runs"], "score": BELBIC_TABLE_I["score"], "label": "paper, Table I"}
-    learning_curve([chain], out / "learning_curve.png", f"BELBIC learning chain on {scen.name}", reference)
+    learning_curve([chain, base], out / "learning_curve.png", f"BELBIC learning chain on {scen.name}", reference)
     alpha_trajectory(chain, out / "alpha_trajectory.png", f"BELBIC α over the runs ({scen.name}; paper Fig. 3)")
     return table
 
