@@ -18,10 +18,11 @@ from rescue_des import load_scenario, run
 from rescue_des.scenario import parse_scenario
 
 MODES = (
-    ("nobody", "none", None),
-    ("no police", "all", "none"),
-    ("uniform", "all", "uniform"),
-    ("expert", "all", "expert"),
+    ("nobody", "none", None, None),
+    ("no police", "all", "none", None),
+    ("random order", "all", "uniform", {"police.policy": "epsilon_greedy", "police.epsilon": 1.0}),
+    ("uniform", "all", "uniform", None),
+    ("expert", "all", "expert", None),
 )
 
 

@@ -343,8 +343,8 @@ def main() -> None:
     except RescueDesError as exc:
         print(f"error: {exc}", file=sys.stderr)
         sys.exit(2)
-    except typer.Abort:
-        print("aborted", file=sys.stderr)
+    except (typer.Abort, KeyboardInterrupt):
+        print("interrupted (a learning chain resumes with --resume; a partial .mcap is readable)", file=sys.stderr)
         sys.exit(130)
     except Exception as exc:  # click usage errors carry their own exit code
         import click
