@@ -1,1 +1,1 @@
-"""Package."""
+"""Responders and civilians: one SimPy process each, acting on their own belief."""
