@@ -106,7 +106,7 @@ class PoliceSection(_Section):
     coefficients: Literal["uniform", "expert", "belbic", "prl", "none"] = "uniform"
     free_police: NonNeg = 2
     clear_rate: Annotated[float, Field(gt=0)] = 20.0  # m² of blockade cleared per cycle (calibrated, see README)
-    clear_distance: Annotated[float, Field(ge=0)] = 10.0  # metres from which a police can clear
+    clear_distance: Annotated[float, Field(ge=0)] = 10.0  # m: a police clears the roads of its target this close to it
     policy: Literal["greedy", "epsilon_greedy"] = "greedy"
     epsilon: Prob = 0.1
     gamma: Annotated[float, Field(gt=0)] = 0.05  # PRL learning rate

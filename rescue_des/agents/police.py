@@ -179,7 +179,11 @@ class PoliceForce(Agent):
         for r in roads:
             if not self.alive or self.worthless:
                 break
-            if not sim.passable_now()[r] or sim.roads.cost[r] > 0:
+            # from where it stands it clears every road of the path within clearing distance
+            for near in self.within_reach(roads):
+                if sim.roads.cost[near] > 0:
+                    yield from self.clear_road(near)
+            if sim.roads.cost[r] > 0:
                 yield from self.clear_road(r)
             yield from self.walk_road(r)
             self.perceive()
@@ -187,6 +191,21 @@ class PoliceForce(Agent):
         else:
             self.cleared_paths += 1
             sim.note_path_cleared(self, path, requesters)
+
+    def within_reach(self, roads: list[int]) -> list[int]:
+        """The roads (of ``roads``) whose nearest point is within ``police.clear_distance`` of the
+        police's node: the roads it stands on always, short or parallel neighbours too."""
+        city = self.sim.city
+        p = city.node_xy[self.node]
+        reach = float(self.sim.live["police.clear_distance"])
+        out = []
+        for r in roads:
+            a, b = city.node_xy[city.road_head[r]], city.node_xy[city.road_tail[r]]
+            ab = b - a
+            t = float(np.clip(np.dot(p - a, ab) / max(float(np.dot(ab, ab)), 1e-12), 0.0, 1.0))
+            if float(np.linalg.norm(a + t * ab - p)) <= reach:
+                out.append(r)
+        return out
 
     def travel_clearing(self, target: int) -> Generator:
         """Police are never locked: they take the shortest road anyway and clear what blocks it."""
