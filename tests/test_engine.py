@@ -146,3 +146,14 @@ def test_cli_run_bad_options_are_one_line_errors(tmp_path, args, needle):
     )
     assert proc.returncode == 2
     assert len(proc.stderr.strip().splitlines()) == 1 and needle in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_the_model_never_imports_rerun_or_mcap():
+    code = (
+        "import sys; from rescue_des.engine import run; from rescue_des.scenario import load_scenario; "
+        "run(load_scenario(None), cycles=5); "
+        "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('rerun', 'mcap') or m.startswith('rescue_des.record')); "
+        "print(bad); sys.exit(1 if bad else 0)"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
