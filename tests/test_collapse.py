@@ -12,6 +12,11 @@ from rescue_des.hazards import collapse as C
 N = 20_000
 
 
+def block_width(*args, **kwargs):
+    """The block widths of ``blockades_with_length`` (most tests look at widths only)."""
+    return C.blockades_with_length(*args, **kwargs)[0]
+
+
 def binomial_ok(count: int, n: int, p: float, z: float = 4.5) -> bool:
     sd = np.sqrt(n * p * (1 - p))
     return abs(count - n * p) <= z * sd + 1e-9
@@ -52,7 +57,7 @@ def test_intensity_zero_means_no_damage_and_no_blockades():
     cls, b = C.draw_damage(mat, 0.0, rng)
     assert not cls.any() and not b.any()
     city = random_city(np.random.default_rng(4), 500, 200)
-    block = C.blockades_from_collapse(*city, b, rng)
+    block = block_width(*city, b, rng)
     assert not block.any()
     assert not C.buriedness(mat, b, rng).any()
     assert not C.initial_injury(mat, b, np.zeros(500, bool), rng).any()
@@ -86,7 +91,7 @@ def test_same_seed_same_draws_other_seed_other_draws():
     def run(seed):
         rng = np.random.default_rng(seed)
         cls, b = C.draw_damage(mat, 1.0, rng)
-        block = C.blockades_from_collapse(*city, b, rng)
+        block = block_width(*city, b, rng)
         return cls, b, block, C.buriedness(mat, b, rng), C.initial_injury(mat, b, mat == 1, rng)
 
     a, b, c = run(11), run(11), run(12)
@@ -124,9 +129,7 @@ def test_blockade_geometry_by_hand():
     floors, brokenness = np.array([5]), np.array([100.0])
     d = C.spread_distance(floors, brokenness, np.random.default_rng(9))[0]
     assert 3.5 <= d <= 14.0
-    block = C.blockades_from_collapse(
-        head, tail, width, node_xy, bxy, np.array([0]), floors, brokenness, np.random.default_rng(9)
-    )
+    block = block_width(head, tail, width, node_xy, bxy, np.array([0]), floors, brokenness, np.random.default_rng(9))
     assert block[0] == pytest.approx(min(d, 6.0))  # incident to the entrance
     assert block[1] == pytest.approx(min(max(d - 3.0, 0.0), 6.0))  # midpoint 3 m away
     assert block[2] == 0.0  # midpoint 470 m away
@@ -138,9 +141,7 @@ def test_incident_road_is_not_counted_twice():
     head, tail, width = np.array([0]), np.array([1]), np.array([30.0])
     bxy, floors, b = np.array([[5.0, 1.0]]), np.array([5]), np.array([100.0])
     d = C.spread_distance(floors, b, np.random.default_rng(2))[0]
-    block = C.blockades_from_collapse(
-        head, tail, width, node_xy, bxy, np.array([0]), floors, b, np.random.default_rng(2)
-    )
+    block = block_width(head, tail, width, node_xy, bxy, np.array([0]), floors, b, np.random.default_rng(2))
     assert block[0] == pytest.approx(d)
 
 
@@ -150,12 +151,10 @@ def test_widest_blockade_wins_and_is_clipped_to_width():
     bxy = np.array([[0.0, 500.0]] * 3)
     floors, b = np.array([2, 2, 2]), np.array([100.0, 100.0, 100.0])
     d = C.spread_distance(floors, b, np.random.default_rng(1))
-    block = C.blockades_from_collapse(
-        head, tail, width, node_xy, bxy, np.array([0, 0, 1]), floors, b, np.random.default_rng(1)
-    )
+    block = block_width(head, tail, width, node_xy, bxy, np.array([0, 0, 1]), floors, b, np.random.default_rng(1))
     assert block[0] == pytest.approx(d[:2].max())  # buildings 0 and 1 enter node 0; 2 enters node 1
     assert block[0] == pytest.approx(max(d.max(), d[:2].max()))
-    narrow = C.blockades_from_collapse(
+    narrow = block_width(
         head, tail, np.array([2.0]), node_xy, bxy, np.array([0, 0, 1]), floors, b, np.random.default_rng(1)
     )
     assert narrow[0] == 2.0
@@ -168,7 +167,7 @@ def test_block_width_between_zero_and_road_width(seed, n_b, n_n, intensity):
     head, tail, width, node_xy, bxy, ent, floors = random_city(rng, n_b, n_n, span=60.0)
     mat = rng.integers(0, 3, n_b)
     _, b = C.draw_damage(mat, intensity, rng)
-    block = C.blockades_from_collapse(head, tail, width, node_xy, bxy, ent, floors, b, rng)
+    block = block_width(head, tail, width, node_xy, bxy, ent, floors, b, rng)
     assert block.shape == width.shape
     assert np.all(block >= 0.0)
     assert np.all(block <= width)
@@ -179,7 +178,7 @@ def test_blockades_for_20000_buildings():
     rng = np.random.default_rng(0)
     head, tail, width, node_xy, bxy, ent, floors = random_city(rng, 20_000, 20_000, span=5000.0)
     _, b = C.draw_damage(rng.integers(0, 3, 20_000), 1.0, rng)
-    block = C.blockades_from_collapse(head, tail, width, node_xy, bxy, ent, floors, b, rng)
+    block = block_width(head, tail, width, node_xy, bxy, ent, floors, b, rng)
     assert (block > 0).mean() > 0.1
 
 

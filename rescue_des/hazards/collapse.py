@@ -103,26 +103,6 @@ def spread_distance(floors: np.ndarray, brokenness: np.ndarray, rng: np.random.G
     return SPREAD_PER_FLOOR * floors * np.asarray(brokenness, dtype=float) / 100.0 * factor
 
 
-def blockades_from_collapse(
-    road_head: np.ndarray,
-    road_tail: np.ndarray,
-    road_width: np.ndarray,
-    node_xy: np.ndarray,
-    building_xy: np.ndarray,
-    entrance: np.ndarray,
-    floors: np.ndarray,
-    brokenness: np.ndarray,
-    rng: np.random.Generator,
-    facing: np.ndarray | float = 10.0,
-    road_length: np.ndarray | None = None,
-) -> np.ndarray:
-    """Block width (m) per road from the collapsed buildings (see ``blockades_with_length``)."""
-    width, _ = blockades_with_length(
-        road_head, road_tail, road_width, node_xy, building_xy, entrance, floors, brokenness, rng, facing, road_length
-    )
-    return width
-
-
 def blockades_with_length(
     road_head: np.ndarray,
     road_tail: np.ndarray,
