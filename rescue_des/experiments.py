@@ -173,3 +173,15 @@ def welch(a: Sequence[float], b: Sequence[float]) -> tuple[float, float]:
         return float("nan"), float("nan")
     res = ttest_ind(a, b, equal_var=False)
     return float(res.statistic), float(res.pvalue)
+
+
+def paired(a: Sequence[float], b: Sequence[float]) -> tuple[float, float]:
+    """Mean of a − b over runs with the same seeds, and the paired t-test's two-sided p
+    (the chains share their seeds, so each run is a matched pair)."""
+    from scipy.stats import ttest_rel
+
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    d = a - b
+    if len(d) < 2 or d.std() == 0:
+        return float(d.mean()) if len(d) else float("nan"), float("nan")
+    return float(d.mean()), float(ttest_rel(a, b).pvalue)

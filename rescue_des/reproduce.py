@@ -12,7 +12,7 @@ import numpy as np
 
 from rescue_des.atomic import write_json_atomic, write_text_atomic
 from rescue_des.experiment_plots import alpha_trajectory, learning_curve, method_boxes
-from rescue_des.experiments import ChainSpec, execute, welch
+from rescue_des.experiments import ChainSpec, execute, paired, welch
 from rescue_des.papers import BELBIC_TABLE_I, PRL_TABLES
 from rescue_des.scenario import Scenario, load_scenario
 
@@ -134,18 +134,20 @@ def reproduce_prl(
         lines += [
             f"## {scen.name}: {runs} runs per method",
             "",
-            "| method | mean | variance | Welch t vs uniform | p | paper mean (variance) |",
-            "| --- | --- | --- | --- | --- | --- |",
+            "| method | mean | variance | Welch t vs uniform | p | paired mean diff (p) | paper mean (variance) |",
+            "| --- | --- | --- | --- | --- | --- | --- |",
         ]
         entry = {}
         for label, _m, _g in PRL_METHODS:
             s = np.array(mine[label].scores)
             t, p = welch(s, base) if label != "uniform" else (float("nan"), float("nan"))
+            diff, p_pair = paired(s, base) if label != "uniform" else (float("nan"), float("nan"))
             ref = paper.get(label)
             ref_text = f"{ref[0]:.2f} ({ref[1]:.2f}) (paper)" if ref else "—"
+            pair_text = "" if np.isnan(diff) else f"{diff:+.2f} ({'—' if np.isnan(p_pair) else f'{p_pair:.3f}'})"
             lines.append(
                 f"| {label} | {s.mean():.2f} | {s.var(ddof=1) if len(s) > 1 else 0:.2f} | "
-                f"{'' if np.isnan(t) else f'{t:+.2f}'} | {'' if np.isnan(p) else f'{p:.3f}'} | {ref_text} |"
+                f"{'' if np.isnan(t) else f'{t:+.2f}'} | {'' if np.isnan(p) else f'{p:.3f}'} | {pair_text} | {ref_text} |"
             )
             entry[label] = {
                 "scores": s.tolist(),
@@ -153,6 +155,8 @@ def reproduce_prl(
                 "variance": float(s.var(ddof=1)) if len(s) > 1 else 0.0,
                 "welch_t": t,
                 "welch_p": p,
+                "paired_mean_difference": diff,
+                "paired_p": p_pair,
                 "rows": mine[label].rows,
             }
         lines += [

@@ -118,3 +118,13 @@ def test_welch_matches_hand_computation():
     t, p = welch(a, b)
     assert t == pytest.approx(-2.5 / ((5 / 3 + 20 / 3) / 4) ** 0.5)
     assert 0 < p < 1
+
+
+def test_paired_difference_by_hand():
+    from rescue_des.experiments import paired
+
+    a, b = [3.0, 5.0, 4.0, 6.0], [1.0, 4.0, 4.0, 3.0]
+    # differences 2, 1, 0, 3: mean 1.5, sd 1.29, t = 1.5 / (1.29 / 2) = 2.32 with 3 dof
+    diff, p = paired(a, b)
+    assert diff == 1.5
+    assert p == pytest.approx(0.1027, abs=1e-3)  # 2 × P(T₃ > 2.324)
