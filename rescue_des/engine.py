@@ -121,6 +121,9 @@ class Simulation(AgentWorldAPI):
             else np.zeros((0, city.n_nodes))
         )
         self.hydrant_nodes = np.unique(city.road_head[city.hydrants]).astype(np.int64)
+        self.refuges_at_node = {
+            int(n): [int(r) for r in city.refuges if city.building_entrance[r] == n] for n in self.refuge_nodes
+        }
         beds = city.refuge_beds if city.refuge_beds is not None else np.full(len(city.refuges), -1)
         self.refuge_capacity = {int(r): int(b) for r, b in zip(city.refuges, beds, strict=True)}
         self.by_human: dict = {}
@@ -183,8 +186,9 @@ class Simulation(AgentWorldAPI):
         agents that passed through it since it was opened, and half a point per civilian."""
         roads = self.prepared.paths.members(path)
         passed: set[int] = set()
+        until = since + REWARD_HORIZON_CYCLES * self.dt
         for r in roads.tolist():
-            passed.update(h for t, h in self.road_walkers.get(r, ()) if t >= since)
+            passed.update(h for t, h in self.road_walkers.get(r, ()) if since <= t < until)
         agents = {h for h in passed if self.humans.kind[h] != CIVILIAN}
         civilians = passed - agents
         parts = {

@@ -185,6 +185,28 @@ class Scenario(_Section):
     # where the file was; map paths resolve against it (not part of the schema)
     base_dir: str = Field(default=".", exclude=True)
 
+    @model_validator(mode="after")
+    def _script_fits(self) -> Scenario:
+        """Every script entry happens within the run, and a ``set`` value fits its key's range."""
+        end = self.run.cycles * self.run.cycle_seconds
+        for k, entry in enumerate(self.script):
+            at = entry.at if entry.at is not None else entry.cycle * self.run.cycle_seconds
+            if at > end:
+                raise ValueError(
+                    f"script[{k}] happens at {at:g} s, after the run ends ({self.run.cycles} cycles, {end:g} s)"
+                )
+            if entry.action == "set":
+                *sections, field = entry.key.split(".")
+                node: BaseModel = self
+                for part in sections:
+                    node = getattr(node, part)
+                try:
+                    type(node).model_validate({**node.model_dump(), field: entry.value})
+                except ValidationError as exc:
+                    err = exc.errors()[0]
+                    raise ValueError(f"script[{k}].value {entry.value!r} for {entry.key}: {err['msg']}") from None
+        return self
+
     def map_path(self) -> Path | None:
         if self.map.path is None:
             return None

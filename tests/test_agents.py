@@ -288,3 +288,33 @@ def test_same_seed_same_digest_on_default_scenario() -> None:
     assert runs[0].digest == runs[1].digest
     assert runs[0].events == runs[1].events and runs[0].score_series == runs[1].score_series
     assert runs[0].digest != runs[2].digest
+
+
+# ---- a carried civilian moves with the ambulance; a full refuge sends people elsewhere -------
+def test_carried_civilian_is_where_its_ambulance_is() -> None:
+    prepared = tiny(civilians=[0], ambulance_teams=[0])
+    rec = Recorder(CycleState)
+    sim = Simulation(calm(), seed=1, cycles=16, prepared=prepared, police="none", sinks=[rec])
+    civ, amb = 0, 1
+    sim.env.run(until=1.5 * sim.dt)
+    sim.humans.buried[civ] = 2.0
+    gaps = []
+    while sim.env.peek() < 16 * sim.dt:
+        sim.env.step()
+        if sim.humans.carried_by[civ] == amb:
+            xy = sim.humans.xy_at(sim.now)
+            gaps.append(float(np.linalg.norm(xy[civ] - xy[amb])))
+    assert len(gaps) > 10 and max(gaps) < 1e-6
+
+
+def test_nearest_refuge_skips_a_full_one() -> None:
+    base = tiny(civilians=[0, 1])
+    city = replace(base.city, refuges=np.array([3, 2]), refuge_beds=np.array([1, -1]))
+    prepared = prepare_city(city, free_police=0, seed=0)
+    sim = Simulation(calm(), seed=1, cycles=2, prepared=prepared, police="none")
+    node_full, node_free = int(city.building_entrance[3]), int(city.building_entrance[2])
+    start = node_full  # standing at the entrance of refuge 3
+    assert sim.nearest_refuge_node(start) == node_full
+    sim.enter_refuge(0, 3)  # its only bed is taken
+    assert not sim.refuge_has_bed(3)
+    assert sim.nearest_refuge_node(start) == node_free

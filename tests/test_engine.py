@@ -157,3 +157,25 @@ def test_the_model_never_imports_rerun_or_mcap():
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_path_reward_counts_the_traffic_of_the_horizon_only(default):
+    from rescue_des.engine import REWARD_HORIZON_CYCLES
+
+    sim = Simulation(default, cycles=2)
+    path = 0
+    road = int(sim.prepared.paths.members(path)[0])
+    civ = int(np.flatnonzero(sim.is_civilian)[0])
+    agent = int(np.flatnonzero(~sim.is_civilian)[0])
+    since = 600.0
+    horizon = REWARD_HORIZON_CYCLES * sim.dt
+    sim.road_walkers[road] = [
+        (since - 1, agent + 1),
+        (since, agent),
+        (since + horizon - 1, civ),
+        (since + horizon, agent + 2),
+    ]
+    reward, parts = sim.path_reward(path, since, frozenset({agent + 3}))
+    # one requester, one agent and one civilian inside [since, since + horizon): 1 + 1 + 0.5
+    assert parts == {"requesters": 1.0, "agents_passed": 1.0, "civilians_passed": 1.0}
+    assert reward == 2.5

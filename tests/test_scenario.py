@@ -78,3 +78,17 @@ def test_with_changes_revalidates():
     assert s.police.clear_rate == 5.0
     with pytest.raises(ValidationError):
         default_scenario().with_changes(**{"police.clear_rate": -1.0})
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ('[[script]]\naction = "set"\ncycle = 3\nkey = "police.clear_rate"\nvalue = "fast"\n', "police.clear_rate"),
+        ('[[script]]\naction = "set"\ncycle = 3\nkey = "police.clear_rate"\nvalue = -50.0\n', "greater than 0"),
+        ('[[script]]\naction = "set"\ncycle = 3\nkey = "comms.radio.dropout"\nvalue = 7\n', "less than or equal to 1"),
+        ('[run]\ncycles = 20\n[[script]]\naction = "ignite"\ncycle = 50\nbuildings = [1]\n', "after the run ends"),
+    ],
+)
+def test_script_values_and_times_are_checked(tmp_path, text, expected):
+    with pytest.raises(ScenarioError, match=expected):
+        load_scenario(write(tmp_path, text))

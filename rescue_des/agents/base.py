@@ -156,7 +156,7 @@ class Agent:
         items, self.outbox = self.outbox, []
         comms = self.sim.comms
         if self.uses_radio and comms.up["radio"]:
-            budget_items = max(1, (self.sim.scenario.comms.radio.budget_bytes // 8) // max(1, self.sim.n_agents))
+            budget_items = max(1, (comms.budget // 8) // max(1, self.sim.n_agents))
             sent = comms.radio(self.h, items[:budget_items])
             if not sent:
                 comms.voice(self.h, items)
@@ -207,14 +207,15 @@ class Agent:
         nxt = tail if self.node == head else head
         duration = float(sim.city.road_length[road]) / self.speed
         sim.humans.start_move(self.h, sim.city.node_xy[nxt], sim.now, sim.now + duration)
+        carried = sim.carrying.get(self.h)
+        if carried is not None:  # the person on board moves with the ambulance
+            sim.humans.start_move(carried, sim.city.node_xy[nxt], sim.now, sim.now + duration)
         sim.road_walkers.setdefault(road, []).append((sim.now, self.h))
         yield sim.env.timeout(duration)
         sim.humans.node[self.h] = nxt
         self._advance_route(road)
-        carried = sim.carrying.get(self.h)
         if carried is not None:
             sim.humans.node[carried] = nxt
-            sim.humans.place(carried, sim.city.node_xy[nxt], sim.now)
 
     def travel(self, target: int, keep_going: Callable[[], bool] | None = None) -> Generator:
         """Walk to ``target``; the generator's value is "arrived", "locked", "aborted" or "dead"."""
@@ -300,6 +301,8 @@ class Agent:
             yield from self.live()
             if self.sim.now == before:  # a turn that took no time (nothing to do, aborted): wait a cycle
                 yield from self.idle()
+        if self.h in self.sim.carrying:  # a team that dies sets its passenger down where it is
+            self.sim.unload(self.h, None)
         self.flush(force=True)
 
     def live(self) -> Generator:  # pragma: no cover - every kind overrides it

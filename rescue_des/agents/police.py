@@ -227,6 +227,8 @@ class PoliceForce(Agent):
             sim.emit(RoadCleared(sim.now, sim.cycle, self.h, road, done, float(sim.roads.cost[road])))
             yield self.next_cycle()
             self.emit_learning(self.learner.on_cycle(self, sim.cycle))
+        if sim.roads.cost[road] > 0:  # it died before the road was open: nothing to announce
+            return
         self.belief.learn_roads(np.array([road]), np.array([True]), sim.now)
         self.belief.drop_requests([road])
         self.tell(Item("cleared", road, 1.0, seen=sim.now))

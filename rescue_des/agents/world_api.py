@@ -86,6 +86,7 @@ class AgentWorldAPI:
         h.building[human] = -1
         h.carried_by[human] = ambulance
         h.node[human] = h.node[ambulance]
+        h.place(human, h.xy_at(self.now)[ambulance], self.now)
         self.carrying[ambulance] = human
 
     def unload(self, ambulance: int, refuge: int | None) -> None:
@@ -119,13 +120,22 @@ class AgentWorldAPI:
         return b >= 0 and bool(self.refuge_mask[b])
 
     def nearest_refuge_node(self, node: int) -> int | None:
+        """Entrance of the nearest refuge with a free bed (of any refuge when all are full)."""
         if len(self.refuge_nodes) == 0:
             return None
-        d = self.refuge_node_distance[:, node]
+        d = self.refuge_node_distance[:, node].copy()
+        has_bed = np.array(
+            [any(self.refuge_has_bed(int(r)) for r in self.refuges_at_node[n]) for n in self.refuge_nodes]
+        )
+        if has_bed.any():
+            d[~has_bed] = np.inf
         k = int(np.argmin(d))
         if not np.isfinite(d[k]):
             xy = self.city.node_xy[node]
-            k = int(np.argmin(np.linalg.norm(self.city.node_xy[self.refuge_nodes] - xy, axis=1)))
+            straight = np.linalg.norm(self.city.node_xy[self.refuge_nodes] - xy, axis=1)
+            if has_bed.any():
+                straight[~has_bed] = np.inf
+            k = int(np.argmin(straight))
         return int(self.refuge_nodes[k])
 
     def refuge_at(self, node: int) -> int | None:
