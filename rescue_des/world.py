@@ -48,8 +48,14 @@ class Humans:
         self.t0[h] = t
         self.t1[h] = t
 
+    def xy_of(self, h: int, t: float) -> np.ndarray:
+        """Where one human is at time t (``xy_at`` for everyone)."""
+        span = max(self.t1[h] - self.t0[h], 1e-9)
+        s = min(max((t - self.t0[h]) / span, 0.0), 1.0)
+        return self.from_xy[h] + (self.to_xy[h] - self.from_xy[h]) * s
+
     def start_move(self, h: int, to_xy: np.ndarray, t0: float, t1: float) -> None:
-        self.from_xy[h] = self.xy_at(t0)[h]
+        self.from_xy[h] = self.xy_of(h, t0)
         self.to_xy[h] = to_xy
         self.t0[h] = t0
         self.t1[h] = t1

@@ -32,7 +32,7 @@ class AmbulanceTeam(Agent):
         victims = [h for h in b.buried if h not in b.dead]
         if not victims:
             return None
-        xy = self.sim.humans.xy_at(self.sim.now)[self.h]
+        xy = self.sim.humans.xy_of(self.h, self.sim.now)
         team: dict[int, int] = {}
         horizon = self.sim.now - 10 * self.sim.dt
         for amb, (h, t) in b.rescuing.items():

@@ -39,7 +39,7 @@ class FireBrigade(Agent):
         fires = self.belief.burning()
         if len(fires) == 0:
             return None
-        xy = self.sim.humans.xy_at(self.sim.now)[self.h]
+        xy = self.sim.humans.xy_of(self.h, self.sim.now)
         d = np.linalg.norm(self.sim.city.building_xy[fires] - xy, axis=1)
         if self.strategy == "dangerous":
             weight = self.sim.city.building_total_area[fires] / (1.0 + d / 100.0)

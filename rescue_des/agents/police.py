@@ -92,7 +92,7 @@ class PoliceForce(Agent):
         if len(cand) == 0:
             return None
         counts = sim.path_counts(self.belief)
-        xy = sim.humans.xy_at(sim.now)[self.h]
+        xy = sim.humans.xy_of(self.h, sim.now)
         c = feat.features(cand, xy, self.belief, sim.path_geometry, counts, sim.city.building_xy)
         alpha = self.learner.alpha.copy()
         v = values(c, alpha)

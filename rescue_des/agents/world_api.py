@@ -86,7 +86,7 @@ class AgentWorldAPI:
         h.building[human] = -1
         h.carried_by[human] = ambulance
         h.node[human] = h.node[ambulance]
-        h.place(human, h.xy_at(self.now)[ambulance], self.now)
+        h.place(human, h.xy_of(ambulance, self.now), self.now)
         self.carrying[ambulance] = human
 
     def unload(self, ambulance: int, refuge: int | None) -> None:
