@@ -174,13 +174,20 @@ class Agent:
         blocked set changed, the target changed, or the agent left its planned route."""
         b = self.belief
         graph = self.sim.prepared.graph
+        if self._plan_key is not None and self._plan_key[1] == target and self._route_from == self.node:
+            planned_at = self._plan_key[0]
+            if planned_at == b.version:
+                return self._route  # None too: unreachable until the belief changes
+            if b.last_opening <= planned_at:
+                # only new blockades since: a route that avoids them all is still the shortest,
+                # and an unreachable target stays unreachable
+                if self._route is None or not b.blocked_mask()[self._route].any():
+                    self._plan_key = (b.version, target)
+                    return self._route
         if self._matrix_version != b.version:
             self._matrix_version = b.version
             self._plan_matrix = graph.masked(b.blocked_mask(), out=self._plan_matrix)
-        key = (b.version, target)
-        if key == self._plan_key and self._route_from == self.node:
-            return self._route  # None too: unreachable until the belief changes
-        self._plan_key = key
+        self._plan_key = (b.version, target)
         self._route = graph.route(self.node, target, b.blocked_mask(), matrix=self._plan_matrix)
         self._route_from = self.node
         return self._route
@@ -276,6 +283,7 @@ class Agent:
         if old.any():
             b.passable[old] = -1.0
             b.version += 1
+            b.last_opening = b.version  # doubted roads may be open: routes are planned anew
 
     def idle(self) -> Generator:
         self.flush()

@@ -28,6 +28,7 @@ class Belief:
     rescuing: dict[int, tuple[int, float]] = field(default_factory=dict)  # ambulance → (human, t)
     dead: set[int] = field(default_factory=set)
     version: int = 0
+    last_opening: int = 0  # the version at which a road last stopped being known blocked
 
     def __post_init__(self) -> None:
         self.passable = np.full(self.n_roads, UNKNOWN)
@@ -49,6 +50,8 @@ class Belief:
         self.road_seen[roads] = t
         if np.any((old == 0) != (value == 0)):
             self.version += 1  # only a change of the blocked set changes routes
+            if np.any((old == 0) & (value != 0)):
+                self.last_opening = self.version
         return changed
 
     def learn_roads_at(self, roads: np.ndarray, passable: np.ndarray, seen: np.ndarray) -> None:
@@ -63,6 +66,8 @@ class Belief:
         self.road_seen[roads] = seen
         if np.any((old == 0) != (value == 0)):
             self.version += 1
+            if np.any((old == 0) & (value != 0)):
+                self.last_opening = self.version
 
     def learn_fires(self, buildings: np.ndarray, fieryness: np.ndarray, t) -> np.ndarray:
         """Record fieryness learned at time ``t`` (a number, or one time per building)."""
