@@ -178,12 +178,12 @@ class Agent:
             planned_at = self._plan_key[0]
             if planned_at == b.version:
                 return self._route  # None too: unreachable until the belief changes
-            if b.last_opening <= planned_at:
-                # only new blockades since: a route that avoids them all is still the shortest,
-                # and an unreachable target stays unreachable
-                if self._route is None or not b.blocked_mask()[self._route].any():
-                    self._plan_key = (b.version, target)
-                    return self._route
+            # only new blockades since: a route that avoids them all is still the shortest,
+            # and an unreachable target stays unreachable
+            unhurt = self._route is None or not b.blocked_mask()[self._route].any()
+            if b.last_opening <= planned_at and unhurt:
+                self._plan_key = (b.version, target)
+                return self._route
         if self._matrix_version != b.version:
             self._matrix_version = b.version
             self._plan_matrix = graph.masked(b.blocked_mask(), out=self._plan_matrix)
