@@ -336,7 +336,7 @@ class Simulation(AgentWorldAPI):
         civ = self.is_civilian
         rsl = scoring.rsl21_score(self.alive[civ], hp[civ])
         fier = self.fire_state.fieryness
-        passable = self.roads.passable()
+        passable = self.passable_now()  # the cache the agents share, dropped whenever roads change
         sample = ev.ScoreSample(
             self.now,
             self.cycle,

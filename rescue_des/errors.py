@@ -30,3 +30,16 @@ class CoefficientsError(RescueDesError):
 
 class RecordingError(RescueDesError):
     """A recording cannot be read or written."""
+
+
+def read_input(path: str | Path, error: type[RescueDesError]) -> bytes:
+    """The bytes of an input file, or ``error`` with one line: not found, a folder, unreadable."""
+    path = Path(path)
+    try:
+        return path.read_bytes()
+    except FileNotFoundError:
+        raise error("file not found", path=path) from None
+    except IsADirectoryError:
+        raise error("is a folder, expected a file", path=path) from None
+    except OSError as exc:
+        raise error(f"cannot read file: {exc.strerror}", path=path) from None

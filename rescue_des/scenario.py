@@ -15,7 +15,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from rescue_des.errors import ScenarioError
+from rescue_des.errors import ScenarioError, read_input
 
 DEFAULT_NAME = "virtual_city"
 
@@ -264,11 +264,7 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
         return default_scenario()
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ScenarioError("file not found", path=path) from None
-    except IsADirectoryError:
-        raise ScenarioError("is a folder, expected a scenario .toml file", path=path) from None
+        text = read_input(path, ScenarioError).decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ScenarioError(f"byte offset {exc.start}: not UTF-8 text", path=path) from None
     try:

@@ -76,7 +76,7 @@ from xml.parsers import expat
 import numpy as np
 
 from rescue_des.city.model import City, Population
-from rescue_des.errors import MapFormatError
+from rescue_des.errors import MapFormatError, read_input
 
 RCR = "urn:roborescue:map:gml"
 GML = "http://www.opengis.net/gml"
@@ -128,14 +128,7 @@ def _name(raw: str) -> str:
 
 def _parse_xml(path: Path) -> _Doc:
     """Parse with expat into an ElementTree, keeping each element's line for messages."""
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise MapFormatError("file not found", path=path) from None
-    except IsADirectoryError:
-        raise MapFormatError("expected a file, found a directory", path=path) from None
-    except OSError as exc:
-        raise MapFormatError(f"cannot read file: {exc.strerror}", path=path) from None
+    data = read_input(path, MapFormatError)
 
     builder = ET.TreeBuilder()
     lines: dict[ET.Element, int] = {}

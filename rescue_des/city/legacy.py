@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from rescue_des.city.model import City, Population
-from rescue_des.errors import MapFormatError
+from rescue_des.errors import MapFormatError, read_input
 
 HEADER_INTS = 3
 MM = 1e-3
@@ -39,12 +39,7 @@ class _IntReader:
 
     def __init__(self, path: Path) -> None:
         self.path = path
-        try:
-            raw = path.read_bytes()
-        except FileNotFoundError:
-            raise MapFormatError("file not found", path=path) from None
-        except OSError as exc:
-            raise MapFormatError(f"cannot read file: {exc.strerror}", path=path) from None
+        raw = read_input(path, MapFormatError)
         if len(raw) % 4:
             raise MapFormatError(f"size {len(raw)} bytes is not a multiple of 4 (int32 records expected)", path=path)
         self.ints = np.frombuffer(raw, dtype="<i4")
@@ -152,10 +147,7 @@ def read_buildings(path: Path) -> dict[str, object]:
 
 def read_gisini(path: Path) -> list[tuple[int, str, int]]:
     """(line number, kind, id) for every ``Kind=id`` line of a known kind."""
-    try:
-        text = path.read_text(encoding="latin-1")
-    except FileNotFoundError:
-        raise MapFormatError("file not found", path=path) from None
+    text = read_input(path, MapFormatError).decode("latin-1")
     out = []
     for lineno, line in enumerate(text.splitlines(), start=1):
         line = line.strip()
@@ -173,7 +165,7 @@ def read_gisini(path: Path) -> list[tuple[int, str, int]]:
 def read_blockades(path: Path, n_roads: int) -> np.ndarray:
     """Block widths in mm, one per road, in the file's own order."""
     vals = []
-    for lineno, line in enumerate(path.read_text(encoding="latin-1").splitlines(), start=1):
+    for lineno, line in enumerate(read_input(path, MapFormatError).decode("latin-1").splitlines(), start=1):
         line = line.strip()
         if not line:
             continue
