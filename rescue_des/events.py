@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import operator
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields
 
@@ -199,13 +200,27 @@ class EventBus:
         return self._hash.hexdigest()
 
 
+@functools.cache
+def _getter(cls: type) -> operator.attrgetter:
+    """One C-level call that reads every field of an event class, in order."""
+    names = _field_names(cls)
+    if len(names) == 1:  # attrgetter of one name returns the value, not a tuple
+        return lambda e, _n=names[0]: (getattr(e, _n),)
+    return operator.attrgetter(*names)
+
+
 def _fold(h, event: Event) -> None:
     """Hash the event's kind and fields in order: the repr of each value, the bytes of each
     array. One ``update`` of their concatenation is the same digest as one per field (the hash
-    is of the byte stream) and costs less."""
-    parts = [event.kind]
-    for name in _field_names(type(event)):
-        v = getattr(event, name)
+    is of the byte stream) and costs less; events of plain scalars (nearly all) are joined in
+    C calls only."""
+    kind = type(event).__name__
+    values = _getter(type(event))(event)
+    if _SCALARS.issuperset(map(type, values)):
+        h.update((kind + "".join(map(repr, values))).encode())
+        return
+    parts = [kind]
+    for v in values:
         parts.append(v if isinstance(v, np.ndarray) else repr(_plain(v)))
     if not any(isinstance(p, np.ndarray) for p in parts):
         h.update("".join(parts).encode())

@@ -24,11 +24,15 @@ HP_MAX = 10000.0
 
 
 def building_area_saved(fieryness: np.ndarray, total_area: np.ndarray) -> float:
-    """B = Σ total area × FIERYNESS_WEIGHT[fieryness]."""
+    """B = Σ total area × FIERYNESS_WEIGHT[fieryness].
+
+    Summed by numpy's own (pairwise) sum, not a BLAS dot: OpenBLAS splits a long dot over its
+    threads, so its last bits, and a run's digest, depended on the machine's core count, and
+    its idle threads spun a second core for nothing."""
     f = np.asarray(fieryness, dtype=np.int64)
     if np.any((f < 0) | (f > 8)):
         raise ValueError("fieryness must be in 0..8")
-    return float(np.dot(np.asarray(total_area, dtype=float), FIERYNESS_WEIGHT[f]))
+    return float((np.asarray(total_area, dtype=float) * FIERYNESS_WEIGHT[f]).sum())
 
 
 def legacy_score(

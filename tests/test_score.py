@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -100,3 +103,20 @@ def test_rsl21_bounds_and_monotone_in_hp(seed, n):
     assert 0.0 <= score <= alive.sum() + 1e-9
     better = np.where(alive, np.minimum(hp + 500, 10000), 0)
     assert rsl21_score(alive, better) >= score - 1e-12
+
+
+def test_building_area_saved_is_the_same_whatever_the_blas_threads():
+    """A long sum must not depend on the machine's cores: OpenBLAS's dot splits it over its
+    threads, which changed its last bits (and a 20,000-building run's digest)."""
+    code = (
+        "import numpy as np; from rescue_des.score import building_area_saved;"
+        "rng = np.random.default_rng(5); n = 400_000;"
+        "print(building_area_saved(rng.integers(0, 9, n), rng.random(n) * 1000).hex())"
+    )
+    outs = set()
+    for threads in ("1", "4"):
+        env = {**os.environ, "OPENBLAS_NUM_THREADS": threads, "OMP_NUM_THREADS": threads}
+        outs.add(
+            subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
+        )
+    assert len(outs) == 1, outs
