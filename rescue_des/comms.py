@@ -87,6 +87,28 @@ def message_size(items: Sequence[Item]) -> int:
     return HEADER_BYTES + ITEM_BYTES * len(items)
 
 
+def in_earshot(xy: np.ndarray, range_m: float) -> tuple[float, np.ndarray, np.ndarray]:
+    """Who is within ``range_m`` of whom, for everyone at once: ``(range_m, start, index)``, the
+    humans near ``h`` (itself too) being ``index[start[h]:start[h + 1]]`` in index order.
+
+    A k-d tree proposes the pairs (with a margin); the distance as ``np.linalg.norm`` computes
+    it, √(dx² + dy²) with the same float operations, decides, so the same people hear as when
+    each shout measures its own distances. One pass costs about what a few shouts' queries
+    do, and a cycle has hundreds of shouts in a big city."""
+    n = len(xy)
+    reach = range_m * (1 + 1e-9) + 1e-6
+    pairs = cKDTree(xy).query_pairs(reach, output_type="ndarray")
+    d = xy[pairs[:, 1]] - xy[pairs[:, 0]]
+    pairs = pairs[np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) <= range_m]
+    me = np.arange(n)
+    rows = np.concatenate([pairs[:, 0], pairs[:, 1], me])
+    cols = np.concatenate([pairs[:, 1], pairs[:, 0], me])
+    order = np.lexsort((cols, rows))
+    start = np.zeros(n + 1, np.int64)
+    np.cumsum(np.bincount(rows, minlength=n), out=start[1:])
+    return range_m, start, cols[order]
+
+
 class Comms:
     """The channels of one run. ``deliver(receiver, items, time)`` is the engine's callback
     (``deliver_all(receivers, items, time)``, when given, is called instead, once per message)."""
@@ -117,7 +139,7 @@ class Comms:
         # shouts at one instant share one array and, from the second on, one k-d tree
         self.positions_key = positions_key
         self._where_key: Hashable = None
-        self._where: tuple[np.ndarray, cKDTree | None, int] | None = None
+        self._where: tuple[np.ndarray, tuple | None, int] | None = None
         self._near: dict[
             tuple[float, float, float], list[int]
         ] = {}  # point, range → who is in range of it, this instant
@@ -188,23 +210,19 @@ class Comms:
         if key != self._where_key or self._where is None:
             self._where_key, self._where = key, (self.positions(), None, 0)
             self._near = {}
-        xy, tree, uses = self._where
+        xy, hearers, uses = self._where
         x, y = xy[sender].tolist()
         near = self._near.get((x, y, range_m))  # people standing together (a crowd at a blockade) hear alike
         if near is not None:
             return near
-        if tree is None and uses >= 1:  # a second shout at this instant: index the positions
-            tree = cKDTree(xy)
-        self._where = (xy, tree, uses + 1)
-        if tree is None:
+        if hearers is None and uses >= 1:  # a second shout at this instant: who hears whom, for all
+            hearers = in_earshot(xy, range_m)
+        self._where = (xy, hearers, uses + 1)
+        if hearers is None or hearers[0] != range_m:
             near = np.flatnonzero(np.linalg.norm(xy - xy[sender], axis=1) <= range_m).tolist()
         else:
-            # the tree proposes (with a margin); the distance as ``np.linalg.norm`` computes it,
-            # √(dx² + dy²) with the same float operations, decides
-            reach = range_m * (1 + 1e-9) + 1e-6
-            cand = np.asarray(tree.query_ball_point(xy[sender], reach, return_sorted=True), np.int64)
-            d = xy[cand] - xy[sender]
-            near = cand[np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) <= range_m].tolist()
+            _, start, index = hearers
+            near = index[start[sender] : start[sender + 1]].tolist()
         self._near[(x, y, range_m)] = near
         return near
 

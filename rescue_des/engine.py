@@ -101,8 +101,10 @@ class Simulation(AgentWorldAPI, RewardAccounting, ScriptRunner, ScoreSampler):
             self.non_flammable,
             self.fire_params,
         )
-        self.fire_weights = fire.neighbour_weights(
-            city.building_xy, city.building_ground_area, city.building_perimeter, self.fire_params
+        fp = self.fire_params
+        self.fire_weights = self.prepared.memo(
+            ("fire_weights", fp.neighbour_radius, fp.sectors, fp.min_distance),
+            lambda: fire.neighbour_weights(city.building_xy, city.building_ground_area, city.building_perimeter, fp),
         )
         self.wall_area = fire.wall_area(city.building_perimeter, city.building_floors, self.fire_params)
         self.total_area = city.building_total_area
@@ -133,10 +135,13 @@ class Simulation(AgentWorldAPI, RewardAccounting, ScriptRunner, ScoreSampler):
         self._nearest_refuge: dict[int, int] = {}  # node → nearest refuge node, while the free beds stay
         self._far_fires = None  # perception.FarFires, made when an agent first looks
         self.refuge_nodes = np.unique(city.building_entrance[city.refuges]).astype(np.int64)
-        self.refuge_node_distance = (
-            self.prepared.graph.distances(self.refuge_nodes).reshape(len(self.refuge_nodes), -1)
-            if len(self.refuge_nodes)
-            else np.zeros((0, city.n_nodes))
+        self.refuge_node_distance = self.prepared.memo(
+            ("refuge_node_distance",),
+            lambda: (
+                self.prepared.graph.distances(self.refuge_nodes).reshape(len(self.refuge_nodes), -1)
+                if len(self.refuge_nodes)
+                else np.zeros((0, city.n_nodes))
+            ),
         )
         self.hydrant_nodes = np.unique(city.road_head[city.hydrants]).astype(np.int64)
         self.refuges_at_node = {

@@ -7,6 +7,8 @@ inputs, and the outputs must be equal, not merely close: runs stay reproducible 
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import simpy
 
@@ -15,8 +17,8 @@ from rescue_des.agents.belief import Belief, BeliefStore
 from rescue_des.agents.perception import FarFires, far_fires
 from rescue_des.city.generate import CityParams, generate_city
 from rescue_des.city.routing import RouteTrees, road_graph
-from rescue_des.comms import Comms, Item, Packet
-from rescue_des.engine import Simulation
+from rescue_des.comms import Comms, Item, Packet, in_earshot
+from rescue_des.engine import Simulation, fire_params_for
 from rescue_des.scenario import Scenario
 
 
@@ -60,6 +62,42 @@ def test_shout_reaches_the_same_people_with_the_spatial_index() -> None:
     for sender in range(len(xy)):
         assert indexed.within(sender, 30.0) == plain.within(sender, 30.0)
     assert 40 in plain.within(41, 30.0) and 42 not in plain.within(41, 30.0)
+
+
+def test_everyone_s_earshot_at_once_is_each_shout_s_own() -> None:
+    rng = np.random.default_rng(4)
+    xy = np.round(rng.random((500, 2)) * 300.0, 1)  # rounded: many exact ties at the range
+    xy[:60] = xy[7]
+    for range_m in (0.0, 12.5, 30.0):
+        got_range, start, index = in_earshot(xy, range_m)
+        assert got_range == range_m
+        for h in range(len(xy)):
+            plain = np.flatnonzero(np.linalg.norm(xy - xy[h], axis=1) <= range_m).tolist()
+            assert index[start[h] : start[h + 1]].tolist() == plain
+
+
+def test_a_prepared_city_reused_gives_the_run_of_a_fresh_one() -> None:
+    """Tables kept on the prepared city (fire view factors, sight, refuge distances) are read
+    only: the third run on one prepared city is the run on a fresh one, event for event, and a
+    run with other fire geometry gets its own weights."""
+    from rescue_des import load_scenario, run
+    from rescue_des.city.load import load_city
+    from rescue_des.city.prepared import prepare_city
+
+    scen = load_scenario(None)
+
+    def fresh():
+        return prepare_city(load_city(scen), scen.police.free_police, seed=scen.map.generate.seed)
+
+    shared = fresh()
+    digests = [run(scen, seed=3, cycles=40, prepared=shared).digest for _ in range(3)]
+    assert digests[0] == digests[2] == run(scen, seed=3, cycles=40, prepared=fresh()).digest
+    near = dataclasses.replace(fire_params_for(scen), neighbour_radius=20.0)
+    assert (
+        run(scen, seed=3, cycles=40, prepared=shared, fire_params=near).digest
+        == run(scen, seed=3, cycles=40, prepared=fresh(), fire_params=near).digest
+    )
+    assert len([k for k in shared._memo if k[0] == "fire_weights"]) == 2
 
 
 def _packets(n_roads: int, n_buildings: int) -> list[Packet]:

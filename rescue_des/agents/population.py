@@ -29,10 +29,11 @@ class IdlePolice(PoliceForce):
 
 def start_agents(sim) -> None:
     city = sim.city
-    sim.sight = build_sight(city, sim.scenario.perception.range_m)
-    sim.full_matrix = sim.prepared.graph.matrix(None)
+    range_m = sim.scenario.perception.range_m
+    sim.sight = sim.prepared.memo(("sight", range_m), lambda: build_sight(city, range_m))
+    sim.full_matrix = sim.prepared.memo(("full_matrix",), lambda: sim.prepared.graph.matrix(None))
     sim.route_trees = RouteTrees(sim.prepared.graph)
-    sim.path_geometry = feat.path_geometry(sim.prepared)
+    sim.path_geometry = sim.prepared.memo(("path_geometry",), lambda: feat.path_geometry(sim.prepared))
     kinds = sim.humans.kind
     # every human's belief is a row of one store; only responders keep fire rows
     responders = np.flatnonzero(kinds != CIVILIAN)

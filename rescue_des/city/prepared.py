@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from collections.abc import Callable, Hashable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -24,6 +25,16 @@ class PreparedCity:
     path_mid: np.ndarray  # (P, 2) metres
     path_partition: np.ndarray  # (P,) partition label of each path
     police_partition: np.ndarray  # (n_police,) label of each police's territory, -1 for free police
+    _memo: dict[Hashable, Any] = field(default_factory=dict, repr=False, compare=False)
+
+    def memo(self, key: Hashable, build: Callable[[], Any]) -> Any:
+        """What ``build`` makes of this city, made once per ``key`` and kept: the tables a run
+        derives from the map alone (fire view factors, sight, refuge distances) cost a big
+        city's run a tenth of its time, and a landscape runs the same city hundreds of times.
+        Callers only read what they get."""
+        if key not in self._memo:
+            self._memo[key] = build()
+        return self._memo[key]
 
     @property
     def n_partitions(self) -> int:
