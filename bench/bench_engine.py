@@ -12,6 +12,9 @@ Times are the best of ``--repeat`` runs for the small cases, wall clock and CPU 
 suffers less from a busy machine). The cost-growth line gives the time per human-cycle of every run with responders: flat means
 the agents' cost grows with their number only, not with the map.
 
+Kobe (``--kobe``) and the papers' Virtual City (``scenarios/vc2006.toml``, where the map search
+path finds ``vc-legacy``) run with and without responders when their maps are there.
+
     python bench/bench_engine.py [--cycles 300] [--repeat 3] [--big] [--physics] [--kobe DIR]
 """
 
@@ -32,6 +35,8 @@ from rescue_des.scenario import parse_scenario
 spec = json.loads(sys.argv[1])
 if spec["map"] == "kobe":
     scen = parse_scenario({"name": "kobe", "map": {"format": "legacy", "path": spec["kobe"]}})
+elif spec["map"] == "vc2006":
+    scen = load_scenario(spec["vc2006"])
 elif spec["map"] == "default":
     scen = load_scenario(None)
 else:
@@ -55,12 +60,21 @@ print(json.dumps({"buildings": prepared.city.n_buildings, "roads": prepared.city
 """
 
 
+VC2006 = str(Path(__file__).resolve().parents[1] / "scenarios" / "vc2006.toml")
+
+
 def measure(city, responders: str, cycles: int, repeat: int, kobe: str, civilians: int | None = None) -> dict:
-    spec = {"map": city, "responders": responders, "cycles": cycles, "repeat": repeat, "kobe": kobe}
+    spec = {"map": city, "responders": responders, "cycles": cycles, "repeat": repeat, "kobe": kobe, "vc2006": VC2006}
     if civilians:
         spec["civilians"] = civilians
     out = subprocess.run([sys.executable, "-c", CASE, json.dumps(spec)], capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def vc_map_found() -> bool:
+    from rescue_des.scenario import load_scenario
+
+    return Path(load_scenario(VC2006).map.path or "", "node.bin").exists()
 
 
 def main() -> None:
@@ -78,6 +92,10 @@ def main() -> None:
     ]
     if Path(args.kobe, "node.bin").exists():
         cases += [("kobe", "kobe", "none", 1, None), ("kobe", "kobe", "all", 1, None)]
+    if vc_map_found():  # the papers' map, when the map search path finds it (issue 9's speed check)
+        cases += [("vc2006", "vc2006", "none", args.repeat, None), ("vc2006", "vc2006", "all", args.repeat, None)]
+    else:
+        print("vc2006: skipped (its map folder vc-legacy is not on the map search path)")
     if args.physics:
         cases += [(str(n), n, "none", 1, None) for n in (1000, 5000, 20000)]
     cases += [("5000", 5000, "all", 1, None), ("20000", 20000, "all", 1, None)]
