@@ -202,11 +202,9 @@ class EventBus:
 
 @functools.cache
 def _getter(cls: type) -> operator.attrgetter:
-    """One C-level call that reads every field of an event class, in order."""
-    names = _field_names(cls)
-    if len(names) == 1:  # attrgetter of one name returns the value, not a tuple
-        return lambda e, _n=names[0]: (getattr(e, _n),)
-    return operator.attrgetter(*names)
+    """One C-level call that reads every field of an event class, in order (a tuple: every
+    event has at least ``time`` and ``cycle``)."""
+    return operator.attrgetter(*_field_names(cls))
 
 
 def _fold(h, event: Event) -> None:
