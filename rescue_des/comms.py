@@ -87,6 +87,11 @@ def message_size(items: Sequence[Item]) -> int:
     return HEADER_BYTES + ITEM_BYTES * len(items)
 
 
+def _near_plain(xy: np.ndarray, sender: int, range_m: float) -> list[int]:
+    """Who is within ``range_m`` of the sender, measured one by one (``in_earshot`` for all)."""
+    return np.flatnonzero(np.linalg.norm(xy - xy[sender], axis=1) <= range_m).tolist()
+
+
 def in_earshot(xy: np.ndarray, range_m: float) -> tuple[float, np.ndarray, np.ndarray]:
     """Who is within ``range_m`` of whom, for everyone at once: ``(range_m, start, index)``, the
     humans near ``h`` (itself too) being ``index[start[h]:start[h + 1]]`` in index order.
@@ -110,8 +115,8 @@ def in_earshot(xy: np.ndarray, range_m: float) -> tuple[float, np.ndarray, np.nd
 
 
 class Comms:
-    """The channels of one run. ``deliver(receiver, items, time)`` is the engine's callback
-    (``deliver_all(receivers, items, time)``, when given, is called instead, once per message)."""
+    """The channels of one run. ``deliver(receivers, packet, time)`` is the engine's callback,
+    once per message with everyone who heard it."""
 
     def __init__(
         self,
@@ -120,11 +125,10 @@ class Comms:
         dt: float,
         rng: np.random.Generator,
         emit: Callable[[Message], None],
-        deliver: Callable[[int, Sequence[Item], float], None],
+        deliver: Callable[[list[int], Packet, float], None],
         positions: Callable[[], np.ndarray],
         agents: Callable[[], np.ndarray],
         positions_key: Callable[[], Hashable] | None = None,
-        deliver_all: Callable[[list[int], Packet, float], None] | None = None,
     ) -> None:
         self.env = env
         self.cfg = scenario_comms
@@ -132,7 +136,6 @@ class Comms:
         self.rng = rng
         self.emit = emit
         self.deliver = deliver
-        self.deliver_all = deliver_all  # when given, one call per message with all who heard it
         self.positions = positions  # (H, 2) current xy of every human
         self.agents = agents  # human indices of the agents that listen to the radio
         # positions change only when this key does (the time, and the people who jumped): many
@@ -204,8 +207,7 @@ class Comms:
         """Humans within ``range_m`` of the sender now, in index order (the sender too; the list
         may be shared: do not change it)."""
         if self.positions_key is None:
-            xy = self.positions()
-            return np.flatnonzero(np.linalg.norm(xy - xy[sender], axis=1) <= range_m).tolist()
+            return _near_plain(self.positions(), sender, range_m)
         key = self.positions_key()
         if key != self._where_key or self._where is None:
             self._where_key, self._where = key, (self.positions(), None, 0)
@@ -219,7 +221,7 @@ class Comms:
             hearers = in_earshot(xy, range_m)
         self._where = (xy, hearers, uses + 1)
         if hearers is None or hearers[0] != range_m:
-            near = np.flatnonzero(np.linalg.norm(xy - xy[sender], axis=1) <= range_m).tolist()
+            near = _near_plain(xy, sender, range_m)
         else:
             _, start, index = hearers
             near = index[start[sender] : start[sender + 1]].tolist()
@@ -239,11 +241,7 @@ class Comms:
             heard = [r for r, u in zip(receivers, self.rng.random(len(receivers)).tolist(), strict=True) if not u < p]
         else:
             heard = receivers
-        if self.deliver_all is not None:
-            self.deliver_all(heard, items, now)
-        else:
-            for r in heard:
-                self.deliver(r, items, now)
+        self.deliver(heard, items, now)
         self.delivered += 1
         self.emit(
             Message(

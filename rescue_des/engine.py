@@ -134,15 +134,7 @@ class Simulation(AgentWorldAPI, RewardAccounting, ScriptRunner, ScoreSampler):
         self._beds_before: np.ndarray | None = None
         self._nearest_refuge: dict[int, int] = {}  # node → nearest refuge node, while the free beds stay
         self._far_fires = None  # perception.FarFires, made when an agent first looks
-        self.refuge_nodes = np.unique(city.building_entrance[city.refuges]).astype(np.int64)
-        self.refuge_node_distance = self.prepared.memo(
-            ("refuge_node_distance",),
-            lambda: (
-                self.prepared.graph.distances(self.refuge_nodes).reshape(len(self.refuge_nodes), -1)
-                if len(self.refuge_nodes)
-                else np.zeros((0, city.n_nodes))
-            ),
-        )
+        self.refuge_nodes, self.refuge_node_distance = self.prepared.refuge_distances()
         self.hydrant_nodes = np.unique(city.road_head[city.hydrants]).astype(np.int64)
         self.refuges_at_node = {
             int(n): [int(r) for r in city.refuges if city.building_entrance[r] == n] for n in self.refuge_nodes
@@ -160,11 +152,10 @@ class Simulation(AgentWorldAPI, RewardAccounting, ScriptRunner, ScoreSampler):
             self.dt,
             self.rng["comms"],
             self.emit,
-            self._deliver,
+            self._deliver_all,
             lambda: self.humans.xy_at(self.now),
             lambda: np.fromiter(self.by_human_agents(), dtype=np.int64),
             lambda: (self.now, self.humans.placed),
-            self._deliver_all,
         )
 
         for process in (self._earthquake, self._fire, self._damage, self._score):

@@ -35,7 +35,7 @@ class Net:
             DT,
             np.random.default_rng(0),
             self.events.append,
-            lambda r, items, t: self.got.append((r, list(items), t)),
+            lambda receivers, items, t: self.got.extend((r, list(items), t) for r in receivers),
             lambda: self.xy.copy(),
             lambda: self.agent_ids,
         )

@@ -59,7 +59,7 @@ class Agent:
         self.belief = (
             Belief(sim.city.n_roads, sim.city.n_buildings)
             if store is None
-            else store.belief(sim.belief_rows[self.h], sim.fire_rows.get(self.h, -1))
+            else store.belief(self.h, sim.fire_rows.get(self.h, -1))
         )
         self.outbox: list[Item] = []
         self.locked_road: int | None = None

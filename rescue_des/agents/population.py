@@ -35,10 +35,9 @@ def start_agents(sim) -> None:
     sim.route_trees = RouteTrees(sim.prepared.graph)
     sim.path_geometry = sim.prepared.memo(("path_geometry",), lambda: feat.path_geometry(sim.prepared))
     kinds = sim.humans.kind
-    # every human's belief is a row of one store; only responders keep fire rows
+    # human h's belief is row h of one store; only responders keep fire rows
     responders = np.flatnonzero(kinds != CIVILIAN)
     sim.belief_store = BeliefStore(city.n_roads, city.n_buildings, len(kinds), len(responders))
-    sim.belief_rows = {int(h): int(h) for h in range(len(kinds))}
     sim.fire_rows = {int(h): k for k, h in enumerate(responders)}
     police_humans = np.flatnonzero(kinds == POLICE_FORCE)
     agents = []

@@ -28,9 +28,6 @@ class AgentWorldAPI:
     def by_human_agents(self):
         return (a.h for a in self.agents if self.alive[a.h])
 
-    def _deliver(self, receiver: int, items, t: float) -> None:
-        self._deliver_all([receiver], items, t)
-
     def _deliver_all(self, receivers: list[int], packet, t: float) -> None:
         """One message to every living agent among its receivers, in one batch."""
         from rescue_des.agents.base import hear_all

@@ -42,6 +42,22 @@ def _empty(ax, text: str) -> None:
     ax.set_yticks([])
 
 
+def _save(fig, ax, rec: Recording, what: str, path: Path) -> Path:
+    """Title the chart with the run's name and write it atomically."""
+    ax.set_title(_title(rec, what))
+    save_figure(fig, path)
+    return path
+
+
+def _label_bars(ax, xlabel: str, ylabel: str, legend_title: str) -> None:
+    """Axis names, a light horizontal grid and the legend outside on the right, for the stacked
+    bar charts (messages, decisions)."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(title=legend_title, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+
+
 def _plot_score(rec: Recording, path: Path) -> Path:
     fig = _figure(10, 5)
     ax = fig.add_subplot()
@@ -67,9 +83,7 @@ def _plot_score(rec: Recording, path: Path) -> Path:
         ax.set_xlim(cyc.min(), max(cyc.max(), cyc.min() + 1))
     else:
         _empty(ax, "no score samples recorded")
-    ax.set_title(_title(rec, "Score per cycle"))
-    save_figure(fig, path)
-    return path
+    return _save(fig, ax, rec, "Score per cycle", path)
 
 
 def _alpha_series(rec: Recording) -> tuple[dict[int, tuple[np.ndarray, np.ndarray]], str]:
@@ -171,15 +185,10 @@ def _plot_messages(rec: Recording, path: Path) -> Path:
         ax.set_ylim(top=max(bottom.max(), lost.max()) * 1.08 or 1)
         ax.set_xticks(x, [f"{c}\n({summary[c]['sent']} sent)" for c in channels])
         ax.set_xlim(-0.8, len(channels) - 0.2)
-        ax.set_xlabel("channel")
-        ax.set_ylabel("messages")
-        ax.grid(axis="y", alpha=0.3)
-        ax.legend(title="status", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+        _label_bars(ax, "channel", "messages", "status")
     else:
         _empty(ax, "no messages recorded")
-    ax.set_title(_title(rec, "Messages per channel, by status"))
-    save_figure(fig, path)
-    return path
+    return _save(fig, ax, rec, "Messages per channel, by status", path)
 
 
 def _plot_decisions(rec: Recording, path: Path) -> Path:
@@ -205,17 +214,12 @@ def _plot_decisions(rec: Recording, path: Path) -> Path:
         for xi, v in zip(x, bottom, strict=True):
             ax.text(xi, v, f"{int(v)}", ha="center", va="bottom", fontsize=9)
         ax.set_xticks(x, [f"PF {p}" for p in police])
-        ax.set_xlabel("police")
-        ax.set_ylabel("decisions")
         ax.yaxis.set_major_locator(MaxNLocator(integer=True))
         ax.set_ylim(top=max(bottom.max() * 1.1, 1))
-        ax.grid(axis="y", alpha=0.3)
-        ax.legend(title="reason", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+        _label_bars(ax, "police", "decisions", "reason")
     else:
         _empty(ax, "no decisions recorded")
-    ax.set_title(_title(rec, "Decisions per police, by reason"))
-    save_figure(fig, path)
-    return path
+    return _save(fig, ax, rec, "Decisions per police, by reason", path)
 
 
 def plot(rec: Recording, out_dir: str | Path) -> list[Path]:

@@ -40,6 +40,19 @@ class PreparedCity:
     def n_partitions(self) -> int:
         return int(self.path_partition.max()) + 1 if len(self.path_partition) else 0
 
+    def refuge_distances(self) -> tuple[np.ndarray, np.ndarray]:
+        """The refuges' entrance nodes (ascending) and the route length from each to every node on
+        the open map (inf where cut off): what civilians walk toward and the police's refuge
+        feature measure, one Dijkstra per entrance, made once per city."""
+
+        def build() -> tuple[np.ndarray, np.ndarray]:
+            nodes = np.unique(self.city.building_entrance[self.city.refuges]).astype(np.int64)
+            if len(nodes) == 0:
+                return nodes, np.zeros((0, self.city.n_nodes))
+            return nodes, self.graph.distances(nodes).reshape(len(nodes), -1)
+
+        return self.memo(("refuge_distances",), build)
+
     def to_networkx(self) -> nx.MultiGraph:
         """The road graph with these paths and the map's own blockades (``city.graph_export``)."""
         from rescue_des.city.graph_export import to_networkx

@@ -51,9 +51,9 @@ def path_geometry(prepared: PreparedCity) -> PathGeometry:
     city, paths = prepared.city, prepared.paths
     w, h = city.extent()
     diagonal = float(np.hypot(w, h)) or 1.0
-    refuge_nodes = np.unique(city.building_entrance[city.refuges]) if len(city.refuges) else np.zeros(0, np.int64)
+    refuge_nodes, refuge_node_distance = prepared.refuge_distances()
     if len(refuge_nodes):
-        d_nodes = prepared.graph.distances(refuge_nodes).min(axis=0)
+        d_nodes = refuge_node_distance.min(axis=0)
         d_nodes = np.where(np.isfinite(d_nodes), d_nodes, diagonal)
         road_d = np.minimum(d_nodes[city.road_head], d_nodes[city.road_tail])
         refuge_d = np.full(paths.n_paths, np.inf)
