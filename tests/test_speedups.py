@@ -37,6 +37,35 @@ def test_shared_trees_give_the_routes_of_a_fresh_dijkstra() -> None:
     assert trees.hits > 0 and trees.misses > 0
 
 
+def test_bounded_searches_give_the_route_of_a_search_of_the_whole_map() -> None:
+    """A grid of equal roads has many shortest routes of the same length: searches stopped early
+    (tiny bounds, widened again and again), searches that end in a closed pocket, and a search
+    of the whole map must still pick the same one, or bounded routing would change runs."""
+    xs, ys = np.meshgrid(np.arange(12) * 50.0, np.arange(12) * 50.0)
+    xy = np.column_stack([xs.ravel(), ys.ravel()])
+    head = [k for k in range(144) if k % 12 < 11] + list(range(132))
+    tail = [k + 1 for k in range(144) if k % 12 < 11] + [k + 12 for k in range(132)]
+    from rescue_des.city.routing import RoadGraph
+
+    graph = RoadGraph(144, np.array(head), np.array(tail), np.full(len(head), 50.0), xy)
+    pocket = np.isin(np.array(head), [0, 1, 12, 13]) ^ np.isin(np.array(tail), [0, 1, 12, 13])
+    rng = np.random.default_rng(4)
+    blocked_sets = [np.zeros(len(head), bool), rng.random(len(head)) < 0.25, pocket]
+    for reach_roads in (0.5, 3.0):
+        trees = RouteTrees(graph)
+        trees.REACH_FACTOR, trees.REACH_ROADS = 0.5, reach_roads
+        trees._min_reach = reach_roads * 50.0
+        unreachable = 0
+        for i in range(300):
+            k = i % len(blocked_sets)
+            blocked = blocked_sets[k]
+            source, target = (int(x) for x in rng.integers(144, size=2))
+            got = trees.route(source, target, bytes([k]), blocked, lambda b=blocked: graph.masked(b))
+            assert got == graph.route(source, target, blocked, matrix=graph.masked(blocked))
+            unreachable += got is None
+        assert trees.widened > 0 and unreachable > 0
+
+
 def _comms(xy: np.ndarray, keyed: bool) -> Comms:
     return Comms(
         simpy.Environment(),

@@ -4,6 +4,12 @@ Each agent routes on its own belief: the caller passes the roads it believes blo
 those edges are left out for that query. Parallel roads between the same two nodes: the
 shortest open one carries the route. The graph of a given blocked set can be kept
 (``matrix``) and reused for many queries while the belief does not change.
+
+Searches are bounded (``RouteTrees``): a route to a target a few hundred metres away does not
+need the whole map searched. scipy's Dijkstra with a ``limit`` settles the nodes within it in
+the order a search of the whole map does, equal route lengths included, so a bounded search
+gives the same tree there and the same routes (checked on every reference run: digests
+unchanged, and by ``tests/test_speedups.py`` on a grid of equal roads).
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ class RoadGraph:
     head: np.ndarray
     tail: np.ndarray
     length: np.ndarray
+    node_xy: np.ndarray | None = None  # (N, 2), for the straight-line bound of bounded searches
     _pairs: dict[tuple[int, int], list[int]] = field(default_factory=dict, repr=False, compare=False)
     _base: csr_matrix | None = field(default=None, repr=False, compare=False)
 
@@ -130,21 +137,42 @@ class RouteTrees:
 
     A route depends only on the graph's blocked roads, the source and the target, so agents
     whose beliefs block the same roads (none, at first; or a stuck civilian that doubts and
-    re-learns the same blockade) share one Dijkstra run, and every target from a source is
-    read off the same tree. The answer is the one ``RoadGraph.route`` gives on that matrix
-    (same tree, same tie-breaks). Least recently used trees go first beyond ``max_bytes``;
-    the routes already read off a tree are kept longer (up to ``max_routes``), since the
-    same agent asks the same question again and again (a stuck civilian, every cycle).
+    re-learns the same blockade) share one search, and later targets from a source are read
+    off the same tree. Each search is bounded: it stops at a route length a few times the
+    straight line to its target (``reach``) and, when the target lies beyond, is done again
+    with a bound four times larger, then unbounded; a search that ends inside a closed pocket
+    (no open road leads out of what it reached) needs no second. The answer is the one a
+    search of the whole map gives (``RoadGraph.route``; see the module's docstring): only its
+    cost changes, about the share of the map within reach.
+    Least recently used trees go first beyond ``max_bytes``; the routes already read off a
+    tree are kept longer (up to ``max_routes``), since the same agent asks the same question
+    again and again (a stuck civilian, every cycle).
     """
+
+    REACH_FACTOR = 2.0  # first bound: this many times the straight line, ...
+    REACH_ROADS = 6.0  # ... and at least this many median roads
+    WIDEN = 4.0  # a search that fell short is done again this much farther
+    STAGES = 3
 
     def __init__(self, graph: RoadGraph, max_bytes: int = 64 * 2**20, max_routes: int = 50_000) -> None:
         self.graph = graph
         self.max_trees = max(8, max_bytes // max(1, 4 * graph.n_nodes))
         self.max_routes = max_routes
-        self._trees: OrderedDict[tuple[bytes, int], np.ndarray] = OrderedDict()
+        self._trees: OrderedDict[tuple[bytes, int], tuple[np.ndarray, float]] = OrderedDict()
         self._routes: OrderedDict[tuple[bytes, int, int], list[int] | None] = OrderedDict()
+        open_roads = graph.length[graph.head != graph.tail]
+        self._min_reach = self.REACH_ROADS * float(np.median(open_roads)) if len(open_roads) else 0.0
         self.hits = 0
         self.misses = 0
+        self.widened = 0
+
+    def reach(self, source: int, target: int) -> float:
+        """The first bound of a search from ``source`` for ``target``."""
+        xy = self.graph.node_xy
+        if xy is None:
+            return np.inf
+        straight = float(np.hypot(*(xy[target] - xy[source])))
+        return max(self.REACH_FACTOR * straight, self._min_reach)
 
     def route(
         self,
@@ -164,23 +192,54 @@ class RouteTrees:
             self._routes.move_to_end(question)
             route = self._routes[question]
             return None if route is None else list(route)
-        pred = self._trees.get((key, source))
-        if pred is None:
-            self.misses += 1
-            _, pred = dijkstra(matrix(), directed=True, indices=source, return_predecessors=True)
-            pred = pred.astype(np.int32)
-            self._trees[(key, source)] = pred
-            if len(self._trees) > self.max_trees:
-                self._trees.popitem(last=False)
-        else:
+        tree = self._trees.get((key, source))
+        if tree is not None and (tree[0][target] >= 0 or tree[1] == np.inf):
             self.hits += 1
             self._trees.move_to_end((key, source))
+        else:
+            self.misses += 1
+            limit = self.reach(source, target)
+            if tree is not None:  # the kept tree stops short of this target: search farther
+                limit = max(limit, tree[1] * self.WIDEN)
+            tree = self._search(matrix(), source, target, limit)
+            self._trees[(key, source)] = tree
+            self._trees.move_to_end((key, source))
+            if len(self._trees) > self.max_trees:
+                self._trees.popitem(last=False)
+        pred = tree[0]
         route = None if pred[target] < 0 else self.graph.walk_back(pred, source, target, blocked)
         self._routes[question] = route
         if len(self._routes) > self.max_routes:
             self._routes.popitem(last=False)
         return None if route is None else list(route)
 
+    def _search(self, m: csr_matrix, source: int, target: int, limit: float) -> tuple[np.ndarray, float]:
+        """(predecessors, bound) of a search that reached ``target`` or all it can reach (the
+        bound is then ∞: the tree is complete): at ``limit``, then (``STAGES`` > 2) ``WIDEN``
+        times farther, then without a bound."""
+        stage = 1
+        while True:
+            dist, pred = dijkstra(m, directed=True, indices=source, return_predecessors=True, limit=limit)
+            if pred[target] >= 0 or limit == np.inf:
+                return pred.astype(np.int32), limit
+            if not has_frontier(m, np.isfinite(dist)):  # a closed pocket: the target is out of reach
+                return pred.astype(np.int32), np.inf
+            self.widened += 1
+            stage += 1
+            limit = np.inf if stage >= self.STAGES else limit * self.WIDEN
+
+
+def has_frontier(m: csr_matrix, reached: np.ndarray) -> bool:
+    """Whether an open edge leads from a reached node to one not reached (a bounded search
+    that has none has reached everything it could have)."""
+    rows = np.flatnonzero(reached)
+    start, stop = m.indptr[rows], m.indptr[rows + 1]
+    counts = stop - start
+    if counts.sum() == 0:
+        return False
+    at = np.repeat(start - np.cumsum(counts) + counts, counts) + np.arange(counts.sum())
+    return bool((np.isfinite(m.data[at]) & ~reached[m.indices[at]]).any())
+
 
 def road_graph(city) -> RoadGraph:
-    return RoadGraph(city.n_nodes, city.road_head, city.road_tail, city.road_length)
+    return RoadGraph(city.n_nodes, city.road_head, city.road_tail, city.road_length, city.node_xy)
