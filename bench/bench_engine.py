@@ -8,8 +8,10 @@ changes between runs, so only ratios taken together compare). Targets (issue 11)
 - 20,000 buildings with ~1,100 humans ÷ default city with every responder ≤ 6, under 1 GB;
 - ``--big``: a 50,000-building city with ~3,000 humans completes 300 cycles (time, memory).
 
-Times are the best of ``--repeat`` runs for the small cases, wall clock and CPU (the CPU time
-suffers less from a busy machine). The cost-growth line gives the time per human-cycle of every run with responders: flat means
+Times are the best of ``--repeat`` runs (two for the 20,000-building city, one for the
+50,000), wall clock and CPU (the CPU time suffers less from a busy machine), all on one
+prepared city, so every case is measured alike: the first run on a prepared city also builds
+the tables it keeps for the next (fire view factors, sight, refuge distances; ``first s``). The cost-growth line gives the time per human-cycle of every run with responders: flat means
 the agents' cost grows with their number only, not with the map.
 
 Kobe (``--kobe``) and the papers' Virtual City (``scenarios/vc2006.toml``, where the map search
@@ -47,15 +49,17 @@ else:
 t0 = time.perf_counter()
 prepared = prepare_city(load_city(scen), scen.police.free_police, seed=scen.map.generate.seed)
 setup = time.perf_counter() - t0
-best = cpu = None
+best = cpu = first = None
 for _ in range(spec["repeat"]):
     t, c = time.perf_counter(), time.process_time()
     r = run(scen, seed=1, cycles=spec["cycles"], responders=spec["responders"], prepared=prepared)
     wall, used = time.perf_counter() - t, time.process_time() - c
+    first = wall if first is None else first
     best = wall if best is None else min(best, wall)
     cpu = used if cpu is None else min(cpu, used)
 print(json.dumps({"buildings": prepared.city.n_buildings, "roads": prepared.city.n_roads, "humans": r.humans,
-                  "setup_s": setup, "run_s": best, "cpu_s": cpu, "decisions": r.decisions, "messages": r.messages,
+                  "setup_s": setup, "first_s": first, "run_s": best, "cpu_s": cpu, "decisions": r.decisions,
+                  "messages": r.messages,
                   "digest": r.digest, "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 """
 
@@ -98,11 +102,11 @@ def main() -> None:
         print("vc2006: skipped (its map folder vc-legacy is not on the map search path)")
     if args.physics:
         cases += [(str(n), n, "none", 1, None) for n in (1000, 5000, 20000)]
-    cases += [("5000", 5000, "all", 1, None), ("20000", 20000, "all", 1, None)]
+    cases += [("5000", 5000, "all", min(2, args.repeat), None), ("20000", 20000, "all", min(2, args.repeat), None)]
     if args.big:
         cases.append(("50000", 50000, "all", 1, 2941))
     print(
-        f"{'city':>8} {'resp':>5} {'buildings':>9} {'roads':>6} {'humans':>6} {'setup s':>8} {'run s':>7} "
+        f"{'city':>8} {'resp':>5} {'buildings':>9} {'roads':>6} {'humans':>6} {'setup s':>8} {'first s':>7} {'run s':>7} "
         f"{'cpu s':>7} {'cycles/s':>9} {'µs/cyc/bldg':>11} {'µs/human-cyc':>12} {'messages/s':>10} {'peak MB':>8}"
     )
     results: dict[tuple[str, str], dict] = {}
@@ -112,6 +116,7 @@ def main() -> None:
         per_cycle = m["run_s"] / args.cycles
         print(
             f"{label:>8} {responders:>5} {m['buildings']:>9} {m['roads']:>6} {m['humans']:>6} {m['setup_s']:>8.2f} "
+            f"{m['first_s']:>7.2f} "
             f"{m['run_s']:>7.2f} {m['cpu_s']:>7.2f} {1 / per_cycle:>9.0f} {1e6 * per_cycle / m['buildings']:>11.2f} "
             f"{1e6 * per_cycle / m['humans']:>12.1f} {m['messages'] / m['run_s']:>10.0f} {m['peak_mb']:>8.0f}",
             flush=True,
