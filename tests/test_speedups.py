@@ -208,3 +208,68 @@ def test_far_fires_of_a_cycle_are_those_of_the_plain_function() -> None:
         for xy in node_xy:
             got = sight.seen_from(xy, ignited, ignition_cycle, cycle)
             assert got.tolist() == far_fires(xy, building_xy, ignited, ignition_cycle, cycle, 10.0).tolist()
+
+
+def _plain_forget(b: Belief, now: float, horizon: float) -> None:
+    """The rule ``Agent.forget_old_blocks`` keeps, computed from scratch."""
+    known = np.flatnonzero(b.passable == 0)
+    old = known[b.road_seen[known] < now - horizon]
+    if len(old):
+        b.passable[old] = -1.0
+        b.version += 1
+
+
+def test_doubting_old_blockades_every_cycle_matches_the_plain_rule() -> None:
+    """A locked agent asks every cycle which blockades grew old; the kept answer (read again
+    only when the blocked set changed or its oldest sighting may have aged) must doubt the
+    same roads at the same cycle as reading the arrays each time, whatever it is told and when."""
+    from types import SimpleNamespace
+
+    from rescue_des.agents.base import Agent
+
+    rng = np.random.default_rng(7)
+    n_roads, dt, horizon = 40, 60.0, 5
+    kept, plain = Belief(n_roads, 1), Belief(n_roads, 1)
+    agent = Agent.__new__(Agent)
+    agent.belief, agent._oldest_block = kept, (-1, -np.inf)
+    agent.sim = SimpleNamespace(now=0.0, dt=dt)
+    for cycle in range(400):
+        now = cycle * dt + 1.0
+        agent.sim.now = now
+        for _ in range(int(rng.integers(0, 3))):  # sightings, some of them old news told late
+            road, ok = int(rng.integers(n_roads)), bool(rng.random() < 0.4)
+            seen = now - float(rng.integers(0, 8)) * dt
+            for b in (kept, plain):
+                b.learn_roads_at(np.array([road]), np.array([ok]), np.array([seen]))
+        agent.forget_old_blocks(horizon_cycles=horizon)
+        _plain_forget(plain, now, horizon * dt)
+        assert np.array_equal(kept.passable, plain.passable), cycle
+    assert plain.version > 20
+
+
+def test_first_blocked_road_of_the_ideal_route_is_kept_only_while_it_holds() -> None:
+    from types import SimpleNamespace
+
+    from rescue_des.agents.base import Agent
+
+    city = generate_city(CityParams(buildings=300), seed=3)
+    graph = road_graph(city)
+    trees = RouteTrees(graph)
+    full = graph.matrix(None)
+    sim = SimpleNamespace(humans=SimpleNamespace(node=np.zeros(1, np.int64)))
+    sim.ideal_route = lambda s, t: trees.route(s, t, b"ideal", None, lambda: full)
+    agent = Agent.__new__(Agent)
+    agent.sim, agent.h, agent._first_blocked = sim, 0, None
+    agent.belief = Belief(city.n_roads, 1)
+    rng = np.random.default_rng(2)
+    target = int(rng.integers(city.n_nodes))
+    for step in range(300):
+        if rng.random() < 0.1:
+            sim.humans.node[0] = int(rng.integers(city.n_nodes))
+        if rng.random() < 0.1:
+            target = int(rng.integers(city.n_nodes))
+        ideal = graph.route(int(sim.humans.node[0]), target) or []
+        if ideal and rng.random() < 0.4:  # news about a road of the ideal route, blocked or open
+            agent.belief.learn_road(int(rng.choice(ideal)), bool(rng.random() < 0.4), float(step))
+        expected = next((int(r) for r in ideal if agent.belief.passable[r] == 0), None)
+        assert agent.first_blocked_on_ideal_route(target) == expected, step

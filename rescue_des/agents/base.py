@@ -70,6 +70,8 @@ class Agent:
         self._matrix_version = -1
         self._route: list[int] | None = None
         self._route_from = -1
+        self._first_blocked: tuple[tuple[int, int, int], int | None] | None = None
+        self._oldest_block: tuple[int, float] = (-1, -np.inf)  # (belief version, oldest sighting of a known blockade)
         self.rng = sim.agent_rng(self.h)
 
     # ---- identity and state ---------------------------------------------------------------
@@ -235,14 +237,18 @@ class Agent:
             self._route_from = self.node
 
     def first_blocked_on_ideal_route(self, target: int) -> int | None:
+        """The first road of the ideal route the belief knows blocked (asked again each cycle by
+        a locked agent: kept while the node, the target and the blocked set stay the same)."""
+        question = (self.node, target, self.belief.version)
+        if self._first_blocked is not None and self._first_blocked[0] == question:
+            return self._first_blocked[1]
+        road = None
         ideal = self.sim.ideal_route(self.node, target)
-        if not ideal:
-            return None
-        blocked = self.belief.blocked_mask()
-        for r in ideal:
-            if blocked[r]:
-                return int(r)
-        return None
+        if ideal:
+            blocked = self.belief.blocked_mask()
+            road = next((int(r) for r in ideal if blocked[r]), None)
+        self._first_blocked = (question, road)
+        return road
 
     def walk_road(self, road: int) -> Generator:
         sim = self.sim
@@ -313,14 +319,25 @@ class Agent:
         self.tell(Item("unlocked", -1, float(self.kind), self.h, seen=self.sim.now))
 
     def forget_old_blocks(self, horizon_cycles: float = 20.0) -> None:
-        """Blockades known only from long ago are doubted again, so a locked agent retries."""
+        """Blockades known only from long ago are doubted again, so a locked agent retries.
+
+        Asked every cycle by a locked agent; while its blocked set stays the same, none can
+        grow old before the oldest sighting among them does (a newer sighting only delays it),
+        so the arrays are read again only then."""
         b = self.belief
+        cutoff = self.sim.now - horizon_cycles * self.sim.dt
+        version, oldest = self._oldest_block
+        if version == b.version and oldest >= cutoff:
+            return
         known = b.blocked_roads()
-        old = known[b.road_seen[known] < self.sim.now - horizon_cycles * self.sim.dt]
+        seen = b.road_seen[known]
+        old = known[seen < cutoff]
         if len(old):
             b.passable[old] = -1.0
             b.version += 1
             b.last_opening = b.version  # doubted roads may be open: routes are planned anew
+            seen = b.road_seen[b.blocked_roads()]
+        self._oldest_block = (b.version, float(seen.min()) if len(seen) else np.inf)
 
     def idle(self) -> Generator:
         self.flush()
