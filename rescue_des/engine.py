@@ -188,9 +188,11 @@ class Simulation(AgentWorldAPI, RewardAccounting, ScriptRunner, ScoreSampler):
         city = self.city
         damage_class, self.brokenness = collapse.draw_damage(city.building_material, intensity, rng)
         if city.initial_block_width is not None and self.scenario.map.use_map_blockades:
-            self.roads.set_blocks(city.initial_block_width)
+            blocks = (city.initial_block_width,)
         else:
-            self.roads.set_blocks(*self.collapse_blockades(self.brokenness, rng))
+            blocks = self.collapse_blockades(self.brokenness, rng)
+        if self.scenario.disaster.debris:
+            self.roads.set_blocks(*blocks)
         self.roads_changed()
         self.blocked_start = int(np.count_nonzero(~self.roads.passable()))
         inside = self.humans.building >= 0

@@ -4,7 +4,9 @@ Before any learner runs, a researcher wants to know whether there is anything to
 map: how far apart do sensible and less sensible orderings of the roads land? Every row is a
 police setting held fixed for a whole run — an α vector for every police, a learner's final α
 per police (a coefficient store), or a reference (uniform, expert, police standing still,
-police clearing in random order) — and every row meets the same disasters (the same seeds), so
+police clearing in random order, and the same disasters with no debris on the roads: the
+bound on what any clearing order could win) — and every row meets the same disasters (the
+same seeds), so
 a row's score is compared with uniform's seed by seed: the paired difference with its 95 %
 interval (Student t on the differences) and the paired t-test's p.
 
@@ -34,6 +36,7 @@ from rescue_des.scenario import Scenario
 from rescue_des.seeding import chain_seed
 
 REFERENCE = "uniform"
+NO_DEBRIS = "no debris (bound)"
 RANDOM_FAMILY_SEED = 2006  # the log-uniform rows of the default family are the same everywhere
 RANDOM_ROWS = 12
 SHORT = ("self", "refuge", "fire", "AT", "FB", "PF", "civ", "req")  # short feature names for row names
@@ -81,6 +84,9 @@ def reference_rows() -> list[Row]:
             changes={"police.policy": "epsilon_greedy", "police.epsilon": 1.0},
             kind="reference",
         ),
+        # the same disasters with no debris on any road: what the best possible clearing (every
+        # road open from the start) would score; its gap over uniform bounds what any order can win
+        Row(NO_DEBRIS, "uniform", changes={"disaster.debris": False}, kind="reference"),
     ]
 
 

@@ -96,6 +96,10 @@ class DisasterSection(_Section):
         3.0  # metres a vehicle needs to pass (a road with no block always passes)
     )
     civilians_only_score: bool = False  # RCRS LegacyScoreFunction counts civilians alone
+    # false: the earthquake and aftershocks break buildings but lay no debris on the roads (the
+    # same draws are made, so the runs stay paired with the others): every road passes, which
+    # bounds what any clearing order could win (the landscape's "no debris" row)
+    debris: bool = True
 
 
 class FireSection(_Section):

@@ -42,7 +42,8 @@ class ScriptRunner:
             cls, brk = collapse.draw_damage(city.building_material, float(entry.intensity), self.rng["script"])
             brk = np.where(inside, brk, 0.0)
             self.brokenness = np.maximum(self.brokenness, brk)
-            newly = self.roads.add_blocks(*self.collapse_blockades(brk, self.rng["script"]))
+            blocks = self.collapse_blockades(brk, self.rng["script"])
+            newly = self.roads.add_blocks(*blocks) if self.scenario.disaster.debris else np.zeros(city.n_roads, bool)
             self.roads_changed()
             damaged = int(np.count_nonzero((cls > 0) & inside))
             self.emit(

@@ -10,6 +10,7 @@ import pytest
 
 from rescue_des.errors import OutputError, RescueDesError
 from rescue_des.landscape import (
+    NO_DEBRIS,
     Row,
     default_family,
     landscape_seeds,
@@ -57,14 +58,20 @@ def test_same_seeds_same_table(tmp_path):
     first = run_landscape(scen, rows, seeds, tmp_path / "a", cycles=CYCLES)
     again = run_landscape(scen, rows, seeds, tmp_path / "b", cycles=CYCLES)
     assert first == again
-    assert [r["name"] for r in first["rows"]][0:0] == [] and len(first["rows"]) == 5  # four references + the row
-    assert {r["name"] for r in first["rows"]} >= {"uniform", "expert", "police standing still", "random order"}
+    assert len(first["rows"]) == 6  # five references + the row
+    assert {r["name"] for r in first["rows"]} >= {
+        "uniform",
+        "expert",
+        "police standing still",
+        "random order",
+        NO_DEBRIS,
+    }
     uniform = next(r for r in first["rows"] if r["name"] == "uniform")
     assert uniform["diff_vs_uniform"] == 0.0 and len(uniform["scores"]) == 2
     table = json.loads((tmp_path / "a" / "landscape.json").read_text())
     assert table["rows"] == first["rows"] and (tmp_path / "a" / "landscape.png").stat().st_size > 1000
     digests = [json.loads(line)["digest"] for line in (tmp_path / "a" / "runs.jsonl").read_text().splitlines()]
-    assert len(digests) == 10 and len(set(digests)) == 10  # every run its own: rows and seeds differ
+    assert len(digests) == 12 and len(set(digests)) == 12  # every run its own: rows and seeds differ
 
 
 def test_resume_runs_only_what_is_missing_and_a_used_folder_is_kept(tmp_path):
@@ -79,7 +86,7 @@ def test_resume_runs_only_what_is_missing_and_a_used_folder_is_kept(tmp_path):
     again = run_landscape(
         scen, rows, seeds, tmp_path, cycles=CYCLES, resume=True, on_run=lambda r, n, t: seen.append(r)
     )
-    assert len(seen) == 4 and again == done
+    assert len(seen) == 6 and again == done
     from rescue_des.landscape import check_landscape_folder
 
     with pytest.raises(OutputError, match="--resume goes on with them, --force replaces them"):
@@ -149,3 +156,26 @@ def test_the_command_writes_its_table(cli, tmp_path):
     assert "requests ×5" in res.out and "paired diff vs uniform" in res.out
     summary = json.loads(Path(tmp_path / "o" / "landscape.json").read_text())
     assert summary["seeds"] == landscape_seeds(Scenario(), 2) and summary["cycles"] == 30
+
+
+def test_no_debris_row_meets_the_same_disaster_with_every_road_open():
+    """The bound row: the same quake (the same buildings broken, the same people buried and
+    hurt, as the debris is drawn and then not laid), but no road blocked at any time, so the
+    police have nothing to open; an aftershock lays none either."""
+    from rescue_des.engine import Simulation
+    from rescue_des.landscape import reference_rows
+
+    bound = next(r for r in reference_rows() if r.name == NO_DEBRIS)
+    scen = small().with_changes(
+        script=[{"cycle": 10, "action": "aftershock", "intensity": 1.0}], **{"disaster.intensity": 1.0}
+    )
+    runs = {}
+    for name, s in (("with", scen), ("without", scen.with_changes(**bound.changes))):
+        sim = Simulation(s, seed=4, cycles=20)
+        sim.run()
+        runs[name] = sim
+    with_debris, without = runs["with"], runs["without"]
+    assert with_debris.blocked_start > 0 and without.blocked_start == 0
+    assert without.roads.passable().all()
+    assert np.array_equal(with_debris.brokenness, without.brokenness)
+    assert np.array_equal(with_debris.damage.collapse > 0, without.damage.collapse > 0)
