@@ -53,7 +53,7 @@ def test_bounded_searches_give_the_route_of_a_search_of_the_whole_map() -> None:
     blocked_sets = [np.zeros(len(head), bool), rng.random(len(head)) < 0.25, pocket]
     for reach_roads in (0.5, 3.0):
         trees = RouteTrees(graph)
-        trees.REACH_FACTOR, trees.REACH_ROADS = 0.5, reach_roads
+        trees.BOUNDED_FROM_NODES, trees.REACH_FACTOR, trees.REACH_ROADS = 0, 0.5, reach_roads
         trees._min_reach = reach_roads * 50.0
         unreachable = 0
         for i in range(300):

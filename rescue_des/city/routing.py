@@ -139,7 +139,9 @@ class RouteTrees:
     whose beliefs block the same roads (none, at first; or a stuck civilian that doubts and
     re-learns the same blockade) share one search, and later targets from a source are read
     off the same tree. Each search is bounded: it stops at a route length a few times the
-    straight line to its target (``reach``) and, when the target lies beyond, is done again
+    straight line to its target (``reach``; on graphs of ``BOUNDED_FROM_NODES`` nodes and more:
+    below, a search of the whole map costs little more than its fixed part, measured on the
+    default city, Virtual City and 5,000 buildings) and, when the target lies beyond, is done again
     with a bound four times larger, then unbounded; a search that ends inside a closed pocket
     (no open road leads out of what it reached) needs no second. The answer is the one a
     search of the whole map gives (``RoadGraph.route``; see the module's docstring): only its
@@ -149,6 +151,7 @@ class RouteTrees:
     again and again (a stuck civilian, every cycle).
     """
 
+    BOUNDED_FROM_NODES = 3000  # smaller graphs are searched whole: a search's fixed cost dominates there
     REACH_FACTOR = 2.0  # first bound: this many times the straight line, ...
     REACH_ROADS = 6.0  # ... and at least this many median roads
     WIDEN = 4.0  # a search that fell short is done again this much farther
@@ -169,7 +172,7 @@ class RouteTrees:
     def reach(self, source: int, target: int) -> float:
         """The first bound of a search from ``source`` for ``target``."""
         xy = self.graph.node_xy
-        if xy is None:
+        if xy is None or self.graph.n_nodes < self.BOUNDED_FROM_NODES:
             return np.inf
         straight = float(np.hypot(*(xy[target] - xy[source])))
         return max(self.REACH_FACTOR * straight, self._min_reach)
