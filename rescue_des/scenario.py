@@ -110,6 +110,16 @@ class FireSection(_Section):
     air_loss: Annotated[float, Field(gt=0.0, lt=1.0)] | None = None
 
 
+class FireBrigadesSection(_Section):
+    """How fire brigades pick a fire (``agents/fire_brigade.py``): "nearest" known burning
+    building (the RCRS sample brigade's rule, and the default), "least_fiery" (the earliest
+    stage first: heating before burning before inferno, nearest among those; each stage counts
+    as ``least_fiery_stage_m`` metres farther), or "dangerous" (most fuel, weighted by nearness)."""
+
+    target: Literal["nearest", "least_fiery", "dangerous"] = "nearest"
+    least_fiery_stage_m: Annotated[float, Field(ge=0)] = 400.0
+
+
 class VoiceSection(_Section):
     range_m: Annotated[float, Field(gt=0)] = 30.0
     messages_per_cycle: NonNeg = 1
@@ -215,6 +225,7 @@ class Scenario(_Section):
     run: RunSection = RunSection()
     disaster: DisasterSection = DisasterSection()
     fire: FireSection = FireSection()
+    fire_brigades: FireBrigadesSection = FireBrigadesSection()
     perception: PerceptionSection = PerceptionSection()
     comms: CommsSection = CommsSection()
     police: PoliceSection = PoliceSection()

@@ -320,3 +320,28 @@ def test_nearest_refuge_skips_a_full_one() -> None:
     sim.enter_refuge(0, 3)  # its only bed is taken
     assert not sim.refuge_has_bed(3)
     assert sim.nearest_refuge_node(start) == node_free
+
+
+@pytest.mark.parametrize(("target", "expected"), [("nearest", 0), ("least_fiery", 1)])
+def test_fire_brigade_target_rule(target: str, expected: int) -> None:
+    """Two known fires: an inferno 50 m away and a fire just heating 300 m away. "nearest"
+    takes the inferno; "least_fiery" the young one (two stages = 800 m at the default 400 m)."""
+    from types import SimpleNamespace
+
+    from rescue_des.agents.belief import Belief
+    from rescue_des.agents.fire_brigade import FireBrigade
+    from rescue_des.scenario import Scenario
+
+    scen = Scenario().with_changes(**{"fire_brigades.target": target})
+    building_xy = np.array([[50.0, 0.0], [300.0, 0.0], [900.0, 0.0]])
+    sim = SimpleNamespace(
+        now=0.0,
+        scenario=scen,
+        city=SimpleNamespace(building_xy=building_xy),
+        humans=SimpleNamespace(xy_of=lambda h, t: np.array([0.0, 0.0])),
+    )
+    fb = FireBrigade.__new__(FireBrigade)
+    fb.sim, fb.h, fb.strategy = sim, 0, scen.fire_brigades.target
+    fb.belief = Belief(1, 3)
+    fb.belief.learn_fires(np.array([0, 1, 2]), np.array([3, 1, 0], np.int8), 0.0)  # inferno, heating, unburnt
+    assert fb.choose_fire() == expected

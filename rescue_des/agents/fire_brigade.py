@@ -1,8 +1,18 @@
 """Fire brigades: go to a known fire, pour water from within range, refill when empty.
 
-Target choice (``strategy``): "nearest" known burning building, or "dangerous" (the most
-fuel left, weighted by nearness). A brigade stands at a node within ``water_range`` of the
-building (the building's entrance, or the first such node on its route) and pours up to
+Target choice (``strategy``, the scenario's ``[fire_brigades] target``): "nearest" known
+burning building (the default, as the RCRS sample fire brigade), "least_fiery" (the earliest
+stage first — fieryness 1 heating before 2 burning before 3 inferno — each later stage counting
+``[fire_brigades] least_fiery_stage_m`` metres farther), or "dangerous" (the most fuel left,
+weighted by nearness). Why "least_fiery": a young fire is the one a brigade can still stop
+(the fire ladder in the README), and with "nearest" the brigades that the police's scouting
+tells of more fires are drawn to near infernos and lose the young ones: in the BELBIC setting
+of the papers' map the runs with no debris at all burnt 2.4× more than with debris, which
+vanished when the police stopped reporting fires; with "least_fiery" the no-debris runs score
+above uniform on 9 of 10 seeds (README, "How much is there to win?").
+
+A brigade stands at a node within ``water_range`` of the building (the building's entrance,
+or the first such node on its route) and pours up to
 ``max_water_per_cycle`` each cycle through the fire model's API; it refills at a refuge or a
 hydrant, whichever is nearer. The figures (pour rate 9000 per cycle, reach 40 m, tank 110000,
 refill 10000 at a refuge, 8000 at a hydrant) are today's RCRS fire-brigade configuration
@@ -41,6 +51,9 @@ class FireBrigade(Agent):
         if self.strategy == "dangerous":
             weight = self.sim.city.building_total_area[fires] / (1.0 + d / 100.0)
             return int(fires[int(np.argmax(weight))])
+        if self.strategy == "least_fiery":
+            stage = self.belief.fieryness[fires].astype(float) - 1.0  # 0 heating, 1 burning, 2 inferno
+            return int(fires[int(np.argmin(d + self.sim.scenario.fire_brigades.least_fiery_stage_m * stage))])
         return int(fires[int(np.argmin(d))])
 
     def in_range(self, building: int) -> bool:
