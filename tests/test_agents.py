@@ -341,7 +341,7 @@ def test_fire_brigade_target_rule(target: str, expected: int) -> None:
         humans=SimpleNamespace(xy_of=lambda h, t: np.array([0.0, 0.0])),
     )
     fb = FireBrigade.__new__(FireBrigade)
-    fb.sim, fb.h, fb.strategy = sim, 0, scen.fire_brigades.target
+    fb.sim, fb.h = sim, 0
     fb.belief = Belief(1, 3)
     fb.belief.learn_fires(np.array([0, 1, 2]), np.array([3, 1, 0], np.int8), 0.0)  # inferno, heating, unburnt
     assert fb.choose_fire() == expected

@@ -1,6 +1,6 @@
 """Fire brigades: go to a known fire, pour water from within range, refill when empty.
 
-Target choice (``strategy``, the scenario's ``[fire_brigades] target``): "nearest" known
+Target choice (the scenario's ``[fire_brigades] target``): "nearest" known
 burning building (the default, as the RCRS sample fire brigade), "least_fiery" (the earliest
 stage first — fieryness 1 heating before 2 burning before 3 inferno — each later stage counting
 ``[fire_brigades] least_fiery_stage_m`` metres farther), or "dangerous" (the most fuel left,
@@ -32,11 +32,10 @@ from rescue_des.world import FIRE_BRIGADE
 class FireBrigade(Agent):
     kind = FIRE_BRIGADE
 
-    def __init__(self, sim, human: int, index: int, strategy: str = "nearest") -> None:
+    def __init__(self, sim, human: int, index: int) -> None:
         super().__init__(sim, human, index)
         self.kit = sim.fire_params  # tank, pour rate, reach and refill rates: one place (FireParams)
         self.water = self.kit.tank_capacity
-        self.strategy = strategy
         self.target: int | None = None
 
     def has_work(self) -> bool:
@@ -48,12 +47,13 @@ class FireBrigade(Agent):
             return None
         xy = self.sim.humans.xy_of(self.h, self.sim.now)
         d = np.linalg.norm(self.sim.city.building_xy[fires] - xy, axis=1)
-        if self.strategy == "dangerous":
+        rule = self.sim.scenario.fire_brigades
+        if rule.target == "dangerous":
             weight = self.sim.city.building_total_area[fires] / (1.0 + d / 100.0)
             return int(fires[int(np.argmax(weight))])
-        if self.strategy == "least_fiery":
+        if rule.target == "least_fiery":
             stage = self.belief.fieryness[fires].astype(float) - 1.0  # 0 heating, 1 burning, 2 inferno
-            return int(fires[int(np.argmin(d + self.sim.scenario.fire_brigades.least_fiery_stage_m * stage))])
+            return int(fires[int(np.argmin(d + rule.least_fiery_stage_m * stage))])
         return int(fires[int(np.argmin(d))])
 
     def in_range(self, building: int) -> bool:

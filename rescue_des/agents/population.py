@@ -42,7 +42,7 @@ def start_agents(sim) -> None:
     police_humans = np.flatnonzero(kinds == POLICE_FORCE)
     agents = []
     for i, h in enumerate(np.flatnonzero(kinds == FIRE_BRIGADE)):
-        agents.append(FireBrigade(sim, h, i, strategy=sim.scenario.fire_brigades.target))
+        agents.append(FireBrigade(sim, h, i))
     for i, h in enumerate(police_humans):
         partition = int(sim.prepared.police_partition[i])
         if sim.police_mode == "none":

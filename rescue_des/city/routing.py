@@ -154,8 +154,7 @@ class RouteTrees:
     BOUNDED_FROM_NODES = 3000  # smaller graphs are searched whole: a search's fixed cost dominates there
     REACH_FACTOR = 2.0  # first bound: this many times the straight line, ...
     REACH_ROADS = 6.0  # ... and at least this many median roads
-    WIDEN = 4.0  # a search that fell short is done again this much farther
-    STAGES = 3
+    WIDEN = 4.0  # a search that fell short is done again this much farther, then whole
 
     def __init__(self, graph: RoadGraph, max_bytes: int = 64 * 2**20, max_routes: int = 50_000) -> None:
         self.graph = graph
@@ -218,18 +217,16 @@ class RouteTrees:
 
     def _search(self, m: csr_matrix, source: int, target: int, limit: float) -> tuple[np.ndarray, float]:
         """(predecessors, bound) of a search that reached ``target`` or all it can reach (the
-        bound is then ∞: the tree is complete): at ``limit``, then (``STAGES`` > 2) ``WIDEN``
-        times farther, then without a bound."""
-        stage = 1
-        while True:
-            dist, pred = dijkstra(m, directed=True, indices=source, return_predecessors=True, limit=limit)
-            if pred[target] >= 0 or limit == np.inf:
-                return pred.astype(np.int32), limit
+        bound is then ∞: the tree is complete): at ``limit``, then ``WIDEN`` times farther, then
+        without a bound."""
+        for bound in (limit, limit * self.WIDEN, np.inf):
+            dist, pred = dijkstra(m, directed=True, indices=source, return_predecessors=True, limit=bound)
+            if pred[target] >= 0 or bound == np.inf:
+                return pred.astype(np.int32), bound
             if not has_frontier(m, np.isfinite(dist)):  # a closed pocket: the target is out of reach
                 return pred.astype(np.int32), np.inf
             self.widened += 1
-            stage += 1
-            limit = np.inf if stage >= self.STAGES else limit * self.WIDEN
+        raise AssertionError("unreachable: the last bound is infinite")
 
 
 def has_frontier(m: csr_matrix, reached: np.ndarray) -> bool:
