@@ -90,6 +90,7 @@ class Simulation(AgentWorldAPI, RewardAccounting, ScriptRunner, ScoreSampler):
         self.city = city
         self.env = simpy.Environment()
         self.live = LiveParams({key: _dotted(scenario, key) for key in _settable()})
+        self.live.values["police.clear_rate"] = clear_rate_for(scenario)
 
         # buildings
         self.fire_params = fire_params or fire_params_for(scenario)
@@ -381,6 +382,16 @@ def _dotted(scenario: Scenario, key: str):
 def run(scenario: Scenario, seed: int | None = None, **kwargs) -> RunResult:
     """Run one simulation; keyword arguments as ``Simulation``."""
     return Simulation(scenario, seed=seed, **kwargs).run()
+
+
+def clear_rate_for(scenario: Scenario) -> float:
+    """m² of blockade a police clears per cycle: the scenario's ``[police] clear_rate``, else the
+    one for its map's kind (hazards/collapse.py: RCRS's on maps from files, ours on generated ones)."""
+    rate = scenario.police.clear_rate
+    if rate is None:
+        generated = scenario.map.format == "generated"
+        rate = collapse.GENERATED_CITY_CLEAR_RATE if generated else collapse.RCRS_CLEAR_RATE
+    return float(rate)
 
 
 def fire_params_for(scenario: Scenario) -> fire.FireParams:

@@ -152,7 +152,9 @@ class CommsSection(_Section):
 class PoliceSection(_Section):
     coefficients: Literal["uniform", "expert", "belbic", "prl", "none"] = "uniform"
     free_police: NonNeg = 2
-    clear_rate: Annotated[float, Field(gt=0)] = 20.0  # m² of blockade cleared per cycle (calibrated, see README)
+    # m² of blockade cleared per cycle per police; unset: RCRS's 10 on maps from files, the
+    # generated city's calibrated 20 (hazards/collapse.py)
+    clear_rate: Annotated[float, Field(gt=0)] | None = None
     clear_distance: Annotated[float, Field(ge=0)] = 10.0  # m: a police clears the roads of its target this close to it
     policy: Literal["greedy", "epsilon_greedy"] = "greedy"
     epsilon: Prob = 0.1

@@ -174,3 +174,21 @@ def test_path_reward_counts_the_traffic_of_the_horizon_only(default):
     # one requester, one agent and one civilian inside [since, since + horizon): 1 + 1 + 0.5
     assert parts == {"requesters": 1.0, "agents_passed": 1.0, "civilians_passed": 1.0}
     assert reward == 2.5
+
+
+def test_clear_rate_by_map_kind(default):
+    """Unset, a police clears RCRS's 10 m² per cycle on maps from files, 20 on generated cities;
+    a scenario's value wins; and each clearing step of a run removes exactly that much."""
+    from rescue_des.engine import clear_rate_for
+
+    from_file = default.with_changes(**{"map.format": "legacy", "map.path": "somewhere"})
+    assert clear_rate_for(default) == 20.0
+    assert clear_rate_for(from_file) == 10.0
+    assert clear_rate_for(from_file.with_changes(**{"police.clear_rate": 7.0})) == 7.0
+
+    steps = []
+    sim = Simulation(default.with_changes(**{"police.clear_rate": 7.0}), seed=3, cycles=60)
+    sim.bus.subscribe(lambda e: steps.append((e.cleared_m2, e.remaining_m2)) if e.kind == "RoadCleared" else None)
+    sim.run()
+    assert steps, "no police cleared anything in 60 cycles"
+    assert all(done == pytest.approx(7.0) or (done < 7.0 and left == 0.0) for done, left in steps)

@@ -1,10 +1,12 @@
 """The police's order matters on the papers' own map (a sentinel, not the statistics).
 
-In the BELBIC paper's setting (2 AT / 4 PF / 5 FB on the RoboCup 2006 Virtual City) the
-landscape over ten seeds puts random order 12 points below α = 1 (p = 0.003) and the police
-standing still 24 below: brigades the police leave locked behind debris arrive late and the
-fire escapes. These two seeds of that landscape check the channel stays open; if the world
-stopped caring which road is cleared first, both would fail.
+On the RoboCup 2006 Virtual City with the papers' full population (``scenarios/vc2006.toml``:
+least-fiery brigades, RCRS's clear rate) the landscape over ten seeds puts random order 7 points
+below α = 1 (p = 0.003) and the police standing still 33 below: civilians and ambulances wait
+behind the roads a random police leaves for later, and a fire the police never open the way to
+escapes. Three seeds of that landscape check both channels stay open; if the world stopped
+caring which road is cleared first, the first test would fail, and if fires no longer needed
+the police, the second would.
 """
 
 from __future__ import annotations
@@ -15,35 +17,41 @@ import pytest
 from rescue_des.landscape import Cell, landscape_seeds, reference_rows, run_cell
 from tests.conftest import REPO, SHARED_MAPS
 
-SEED_INDICES = (0, 6)  # the 1st and 7th seed of `rescue-des landscape scenarios/vc2006_belbic.toml`
+ORDER_SEEDS = (2, 9)  # the 3rd and 10th seed of `rescue-des landscape scenarios/vc2006.toml`
+FIRE_SEED = 6  # the 7th: the fire escapes when the police stand still
 
 
 @pytest.fixture(scope="module")
-def outcomes() -> dict[str, list[dict]]:
+def outcomes() -> dict[str, dict[int, dict]]:
     if not (SHARED_MAPS / "vc-legacy" / "node.bin").exists():
         pytest.skip(f"{SHARED_MAPS / 'vc-legacy'} not found (the shared sample maps are not beside this checkout)")
     from rescue_des.scenario import load_scenario
 
-    scen = load_scenario(REPO / "scenarios" / "vc2006_belbic.toml")
-    seeds = [landscape_seeds(scen, 10)[i] for i in SEED_INDICES]
+    scen = load_scenario(REPO / "scenarios" / "vc2006.toml")
+    seeds = landscape_seeds(scen, 10)
     rows = {row.name: row for row in reference_rows()}
+    wanted = {
+        "uniform": (*ORDER_SEEDS, FIRE_SEED),
+        "random order": ORDER_SEEDS,
+        "police standing still": (FIRE_SEED,),
+    }
     return {
-        name: [run_cell(Cell(scen, rows[name], seed, None)) for seed in seeds]
-        for name in ("uniform", "random order", "police standing still")
+        name: {i: run_cell(Cell(scen, rows[name], seeds[i], None)) for i in indices} for name, indices in wanted.items()
     }
 
 
-def _mean(runs: list[dict], key: str) -> float:
-    return float(np.mean([r[key] for r in runs]))
+def _mean(runs: dict[int, dict], key: str, indices: tuple[int, ...]) -> float:
+    return float(np.mean([runs[i][key] for i in indices]))
 
 
-def test_random_order_lets_the_fire_escape(outcomes):
+def test_random_order_scores_below_uniform(outcomes):
     uniform, shuffled = outcomes["uniform"], outcomes["random order"]
-    assert _mean(shuffled, "burnt_buildings") > _mean(uniform, "burnt_buildings") + 100
-    assert _mean(shuffled, "score") < _mean(uniform, "score") - 5
+    assert _mean(shuffled, "score", ORDER_SEEDS) < _mean(uniform, "score", ORDER_SEEDS) - 5
+    assert all(uniform[i]["decisions"] > 0 and shuffled[i]["decisions"] > 0 for i in ORDER_SEEDS)
 
 
-def test_police_standing_still_lose_most(outcomes):
-    assert _mean(outcomes["police standing still"], "score") < _mean(outcomes["random order"], "score")
-    assert all(u["decisions"] > 0 for u in outcomes["uniform"])
-    assert all(s["decisions"] == 0 for s in outcomes["police standing still"])
+def test_police_standing_still_let_the_fire_escape(outcomes):
+    uniform, still = outcomes["uniform"][FIRE_SEED], outcomes["police standing still"][FIRE_SEED]
+    assert still["burnt_buildings"] > uniform["burnt_buildings"] + 100
+    assert still["score"] < uniform["score"] - 20
+    assert still["decisions"] == 0

@@ -28,6 +28,13 @@ Modelling choices where SPEC leaves room (each is tested):
 * **Blocked length**: the debris covers the building's frontage plus its spread on each side,
   ``facing + 2d`` on incident roads and ``facing + 2√(d² − r²)`` (the chord) on nearby ones,
   clipped to the road's length; the repair cost is block width × blocked length (m²).
+* **Clearing rate**: a police removes 10 m² of repair cost per cycle on maps from files, RCRS's
+  ``clear.repair.rate`` (``boot/config/clear.cfg``: "square meters per timestep per police
+  force"; RCRS's repair cost is a blockade's area in m², as here). On generated cities it is
+  20, ours: the rate the generated city's figures were calibrated with, at which its police
+  open its blockades over most of a run (its debris, about 40,000 m² after the default quake
+  against about 31,000 on Virtual City, would take its ten police 400 cycles of clearing each
+  at 10). A scenario's ``[police] clear_rate`` overrides both (``engine.clear_rate_for``).
 * **Passable**: ``width − block ≥ passage_width`` (2 m), and a road with no block at all is
   always passable (some legacy roads are narrower than 2 m and must stay usable).
 * **Buriedness bands**: partial ``0 < b ≤ 25``, half ``25 < b ≤ 50``, all ``b > 50``;
@@ -211,6 +218,11 @@ def _facing_road(
     first[1:] = owner[pick][1:] != owner[pick][:-1]
     out[owner[pick][first]] = cand[pick][first]
     return out
+
+
+#: m² of repair cost a police clears per cycle (module docstring: RCRS's, and the generated city's)
+RCRS_CLEAR_RATE = 10.0
+GENERATED_CITY_CLEAR_RATE = 20.0
 
 
 def repair_cost(block_width: np.ndarray, road_length: np.ndarray) -> np.ndarray:
