@@ -2,7 +2,7 @@
 
     python bench/make_docs.py            # docs/*.png and the map table (about a minute)
     python bench/make_docs.py --tables   # also the ablation, reproduction and speed tables (about 10 minutes)
-    python bench/make_docs.py --landscape  # also the landscape of the papers' map (about 25 minutes, 2 cores)
+    python bench/make_docs.py --landscape  # also the landscape of the papers' map (about 11 minutes, 2 cores)
 
 Images (each made here, as the README says under it):
 
@@ -12,8 +12,8 @@ Images (each made here, as the README says under it):
 - ``docs/score.png``: ``score.png`` of ``rescue-des analyze`` on ``rescue-des run`` (seed 1);
 - ``docs/viewer.png``: that run's ``.rrd`` in Rerun's web viewer (``rescue-des view --web``), in
   headless Chromium (skipped, saying so, where Chromium or Selenium is missing);
-- ``docs/landscape_vc2006_belbic.png`` (``--landscape``): ``landscape.png`` of ``rescue-des landscape
-  scenarios/vc2006_belbic.toml --seeds 10 --jobs 2`` (skipped, saying so, without ``vc-legacy``).
+- ``docs/landscape_vc2006.png`` (``--landscape``): ``landscape.png`` of ``rescue-des landscape
+  scenarios/vc2006.toml --seeds 10 --jobs 2`` (skipped, saying so, without ``vc-legacy``).
 
 Tables are printed as Markdown, to paste into the README: the map table always; with
 ``--tables`` the output of ``bench/ablation.py --kobe``, ``rescue-des reproduce belbic|prl`` and
@@ -111,11 +111,11 @@ def viewer_png(rrd: Path, out: Path) -> str:
 
 
 def landscape_png(out: Path) -> str:
-    """The BELBIC setting's α landscape on the papers' map, the figure the README shows."""
+    """The α landscape of the papers' full population on their map, the figure the README shows."""
     if not (MAPS / "vc-legacy").exists():
         return f"skipped {out.name}: {MAPS / 'vc-legacy'} not found"
-    folder = REPO / "out" / "landscape-vc2006_belbic"
-    args = ["landscape", "scenarios/vc2006_belbic.toml", "--seeds", "10", "--jobs", "2", "--out", str(folder)]
+    folder = REPO / "out" / "landscape-vc2006"
+    args = ["landscape", "scenarios/vc2006.toml", "--seeds", "10", "--jobs", "2", "--out", str(folder)]
     print(cli(*args, "--resume" if (folder / "runs.jsonl").exists() else "--force").strip())
     shutil.copyfile(folder / "landscape.png", out)
     return str(out)
@@ -143,7 +143,7 @@ def main() -> int:
     print("\nMaps (rescue-des map info):\n")
     print(map_table())
     if args.landscape:
-        print(landscape_png(DOCS / "landscape_vc2006_belbic.png"))
+        print(landscape_png(DOCS / "landscape_vc2006.png"))
     if args.tables:
         for title, cmd in (
             ("Ablation", [sys.executable, "bench/ablation.py", "--kobe"]),
