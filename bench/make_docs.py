@@ -1,7 +1,10 @@
-"""Every figure of the README and docs/ from the current model, in one command.
+"""The README's images and its map, ablation, reproduction and speed tables from the current model.
+
+The landscape figures the README quotes beside the image (the BELBIC setting's, the fresh-seed
+re-runs, the bound rows) come from the ``rescue-des landscape`` commands it names.
 
     python bench/make_docs.py            # docs/*.png and the map table (about a minute)
-    python bench/make_docs.py --tables   # also the ablation, reproduction and speed tables (about 10 minutes)
+    python bench/make_docs.py --tables   # also the ablation, reproduction and speed tables (about 20 minutes)
     python bench/make_docs.py --landscape  # also the landscape of the papers' map (about 11 minutes, 2 cores)
 
 Images (each made here, as the README says under it):

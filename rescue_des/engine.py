@@ -313,6 +313,13 @@ class Simulation(AgentWorldAPI, RewardAccounting, ScriptRunner, ScoreSampler):
 
         return to_networkx(self.prepared.city, self.prepared.paths, self.roads.block)
 
+    def scenario_as_run(self) -> Scenario:
+        """The scenario with the values this run took from its map's kind filled in (clear rate,
+        air loss), so that a recording states what ran and re-runs the same from its scenario."""
+        return self.scenario.with_changes(
+            **{"police.clear_rate": clear_rate_for(self.scenario), "fire.air_loss": self.fire_params.air_loss}
+        )
+
     # ---- the run ------------------------------------------------------------------------
     def run(self) -> RunResult:
         start = time.perf_counter()

@@ -10,7 +10,6 @@ results: serially, in a ``ProcessPoolExecutor`` (``jobs``), or on a Dask cluster
 
 from __future__ import annotations
 
-import hashlib
 import json
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -53,14 +52,13 @@ class ChainSpec:
     def settings(self) -> dict:
         """What makes two chains the same chain: a resumed chain must match it, key by key."""
         scenario = self.effective_scenario()
-        content = json.dumps(scenario.model_dump(mode="json"), sort_keys=True)
         return {
             "method": self.method,
             "scenario": scenario.name,
             "gamma": scenario.police.gamma,
             "cycles": self.cycles or scenario.run.cycles,
             "seed": scenario.run.seed,
-            "scenario_sha256": hashlib.sha256(content.encode()).hexdigest(),
+            "scenario_sha256": scenario.content_sha256(),
         }
 
 

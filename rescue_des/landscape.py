@@ -181,9 +181,10 @@ class Cell:
 
     @property
     def key(self) -> str:
-        """What makes two runs the same run (a resumed landscape reuses a run only if it matches)."""
+        """What makes two runs the same run (a resumed landscape reuses a run only if it matches:
+        the scenario's content too, so that an edited scenario of the same name runs anew)."""
         what = [self.scenario.name, self.cycles or self.scenario.run.cycles, self.row.name, self.row.shown_alpha()]
-        return json.dumps([*what, self.row.changes, self.seed], sort_keys=True)
+        return json.dumps([*what, self.row.changes, self.seed, self.scenario.content_sha256()], sort_keys=True)
 
 
 def run_cell(cell: Cell) -> dict:

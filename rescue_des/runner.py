@@ -104,7 +104,7 @@ def run(
 
     multi = MultiSink(sinks)
     police_humans = np.flatnonzero(sim.humans.kind == POLICE_FORCE)
-    multi.start(make_meta(scenario, sim.seed, sim.cycles), sim.prepared, sim.humans.kind, police_humans)
+    multi.start(make_meta(sim.scenario_as_run(), sim.seed, sim.cycles), sim.prepared, sim.humans.kind, police_humans)
     sim.bus.subscribe(multi)
     complete = False
     try:

@@ -8,6 +8,7 @@ City-like map with the papers' population; ``scenarios/virtual_city.toml`` spell
 
 from __future__ import annotations
 
+import hashlib
 import json
 import tomllib
 from pathlib import Path
@@ -265,6 +266,12 @@ class Scenario(_Section):
             return None
         p = Path(self.map.path)
         return p if p.is_absolute() else Path(self.base_dir) / p
+
+    def content_sha256(self) -> str:
+        """The scenario's content, hashed: a resumed chain or landscape reuses a run only when
+        this matches (a scenario file edited under the same name makes other runs)."""
+        content = json.dumps(self.model_dump(mode="json"), sort_keys=True)
+        return hashlib.sha256(content.encode()).hexdigest()
 
     def with_changes(self, **dotted: Any) -> Scenario:
         """A copy with dotted keys replaced (``police__clear_rate=5`` or {"police.clear_rate": 5})."""

@@ -185,6 +185,10 @@ def test_clear_rate_by_map_kind(default):
     assert clear_rate_for(default) == 20.0
     assert clear_rate_for(from_file) == 10.0
     assert clear_rate_for(from_file.with_changes(**{"police.clear_rate": 7.0})) == 7.0
+    unset = Simulation(default, seed=3, cycles=1)
+    assert default.police.clear_rate is None and unset.live["police.clear_rate"] == 20.0
+    as_run = unset.scenario_as_run()  # what a recording states: the values the run took
+    assert as_run.police.clear_rate == 20.0 and as_run.fire.air_loss == unset.fire_params.air_loss
 
     steps = []
     sim = Simulation(default.with_changes(**{"police.clear_rate": 7.0}), seed=3, cycles=60)
@@ -192,3 +196,15 @@ def test_clear_rate_by_map_kind(default):
     sim.run()
     assert steps, "no police cleared anything in 60 cycles"
     assert all(done == pytest.approx(7.0) or (done < 7.0 and left == 0.0) for done, left in steps)
+
+
+def test_a_map_from_files_clears_at_rcrs_rate():
+    from tests.conftest import SHARED_MAPS
+
+    gml = SHARED_MAPS / "test-gml"
+    if not gml.exists():
+        pytest.skip(f"{gml} not found (the shared sample maps are not beside this checkout)")
+    from rescue_des.cli import scenario_for
+
+    sim = Simulation(scenario_for(gml), seed=1, cycles=1)  # a map folder: the default scenario on it
+    assert sim.live["police.clear_rate"] == 10.0

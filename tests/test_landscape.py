@@ -95,6 +95,22 @@ def test_resume_runs_only_what_is_missing_and_a_used_folder_is_kept(tmp_path):
     assert not log.exists()
 
 
+def test_resume_runs_anew_what_an_edited_scenario_of_the_same_name_changes(tmp_path):
+    scen = small()
+    rows: list[Row] = []
+    seeds = landscape_seeds(scen, 2)
+    run_landscape(scen, rows, seeds, tmp_path, cycles=CYCLES)
+    edited = scen.with_changes(**{"police.clear_rate": 5.0})  # same name, other content
+    assert edited.name == scen.name and edited.content_sha256() != scen.content_sha256()
+    seen = []
+    again = run_landscape(
+        edited, rows, seeds, tmp_path, cycles=CYCLES, resume=True, on_run=lambda r, n, t: seen.append(r)
+    )
+    assert len(seen) == 10  # all five references on both seeds: none of the old runs is reused
+    fresh = run_landscape(edited, rows, seeds, tmp_path / "fresh", cycles=CYCLES)
+    assert again["rows"] == fresh["rows"]
+
+
 def test_a_store_is_a_row_of_per_police_alpha(tmp_path):
     path = save_coefficients(
         tmp_path / "prl.json",

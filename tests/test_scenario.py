@@ -86,6 +86,7 @@ def test_with_changes_revalidates():
 @pytest.mark.parametrize(
     ("text", "expected"),
     [
+        ("[police]\nclear_rate = 0\n", "key police.clear_rate"),
         ('[[script]]\naction = "set"\ncycle = 3\nkey = "police.clear_rate"\nvalue = "fast"\n', "police.clear_rate"),
         ('[[script]]\naction = "set"\ncycle = 3\nkey = "police.clear_rate"\nvalue = -50.0\n', "greater than 0"),
         ('[[script]]\naction = "set"\ncycle = 3\nkey = "comms.radio.dropout"\nvalue = 7\n', "less than or equal to 1"),

@@ -9,7 +9,9 @@ weighted by nearness). Why "least_fiery": a young fire is the one a brigade can 
 tells of more fires are drawn to near infernos and lose the young ones: in the BELBIC setting
 of the papers' map the runs with no debris at all burnt 2.4× more than with debris, which
 vanished when the police stopped reporting fires; with "least_fiery" the no-debris runs score
-above uniform on 9 of 10 seeds (README, "How much is there to win?").
+above uniform on 9 of 10 seeds (README, "How much is there to win?"). The vc2006 scenarios use
+it: with "nearest" and RCRS's clear rate the fire escaped on most seeds there (α = 1 scored 74
+against the PRL paper's 92); the generated default city keeps "nearest".
 
 A brigade stands at a node within ``water_range`` of the building (the building's entrance,
 or the first such node on its route) and pours up to

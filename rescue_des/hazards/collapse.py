@@ -31,12 +31,14 @@ Modelling choices where SPEC leaves room (each is tested):
 * **Clearing rate**: a police removes 10 m² of repair cost per cycle on maps from files, RCRS's
   ``clear.repair.rate`` (``boot/config/clear.cfg``: "square meters per timestep per police
   force"; RCRS's repair cost is a blockade's area in m², as here). On generated cities it is
-  20, ours: the rate the generated city's figures were calibrated with, at which its police
-  open its blockades over most of a run (its debris, about 40,000 m² after the default quake
-  against about 31,000 on Virtual City, would take its ten police 400 cycles of clearing each
-  at 10). A scenario's ``[police] clear_rate`` overrides both (``engine.clear_rate_for``).
-* **Passable**: ``width − block ≥ passage_width`` (2 m), and a road with no block at all is
-  always passable (some legacy roads are narrower than 2 m and must stay usable).
+  20, ours: the rate the generated city's figures were calibrated and measured with (there the
+  clearing order already moves the score by 9 points). At 10 neither kind of city's police open
+  all their debris within a run (vc2006's quake leaves about 31,000 m² on seed 1, 310 cycles of
+  clearing for each of its ten police; the default city's about 40,000 m², 400), so the order
+  decides more. A scenario's ``[police] clear_rate`` overrides both (``engine.clear_rate_for``).
+* **Passable**: ``width − block ≥ passage_width`` (the scenario's ``[disaster] passage_width``,
+  3 m by default; the function's own default is SPEC's example of 2 m), and a road with no block
+  at all is always passable (some legacy roads are narrower than that and must stay usable).
 * **Buriedness bands**: partial ``0 < b ≤ 25``, half ``25 < b ≤ 50``, all ``b > 50``;
   brokenness 0 never buries. A buried person gets exactly the table value.
 * **Injuries** follow the *RCRS* misc simulator (``misc.injury.*``): everyone inside a building
@@ -220,8 +222,9 @@ def _facing_road(
     return out
 
 
-#: m² of repair cost a police clears per cycle (module docstring: RCRS's, and the generated city's)
+#: m² of repair cost a police clears per cycle on maps from files: RCRS's (module docstring)
 RCRS_CLEAR_RATE = 10.0
+#: m² per cycle on generated cities: the rate their figures were calibrated with (module docstring)
 GENERATED_CITY_CLEAR_RATE = 20.0
 
 

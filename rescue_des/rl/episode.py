@@ -268,7 +268,9 @@ class Episode:
         multi = MultiSink(sinks)
         sim = self.sim
         police_humans = np.flatnonzero(sim.humans.kind == POLICE_FORCE)
-        multi.start(make_meta(scenario, sim.seed, sim.cycles), sim.prepared, sim.humans.kind, police_humans)
+        multi.start(
+            make_meta(sim.scenario_as_run(), sim.seed, sim.cycles), sim.prepared, sim.humans.kind, police_humans
+        )
         sim.bus.subscribe(multi)
         return multi
 
