@@ -33,9 +33,9 @@ Modelling choices where SPEC leaves room (each is tested):
   force"; RCRS's repair cost is a blockade's area in m², as here). On generated cities it is
   20, ours: the rate the generated city's figures were calibrated and measured with (there the
   clearing order already moves the score by 9 points). At 10 neither kind of city's police open
-  all their debris within a run (vc2006's quake leaves about 31,000 m² on seed 1, 310 cycles of
-  clearing for each of its ten police; the default city's about 40,000 m², 400), so the order
-  decides more. A scenario's ``[police] clear_rate`` overrides both (``engine.clear_rate_for``).
+  all their debris within a run (Virtual City's ``blockades.lst`` lays about 31,000 m² on every
+  seed, 310 cycles of clearing for each of its ten police; the default city's quake about
+  40,000 m² on seed 1, 400), so the order decides more. A scenario's ``[police] clear_rate`` overrides both (``engine.clear_rate_for``).
 * **Passable**: ``width − block ≥ passage_width`` (the scenario's ``[disaster] passage_width``,
   3 m by default; the function's own default is SPEC's example of 2 m), and a road with no block
   at all is always passable (some legacy roads are narrower than that and must stay usable).
