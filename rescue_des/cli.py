@@ -414,7 +414,7 @@ def landscape_cmd(
         markdown,
         read_alpha_file,
         run_landscape,
-        store_row,
+        store_rows,
     )
 
     _bounded("--seeds", seeds, 2, 1000)
@@ -425,7 +425,7 @@ def landscape_cmd(
         raise UsageError("--resume and --force: give one (go on with the landscape in --out, or replace it)")
     scen = scenario_for(scenario)
     rows = read_alpha_file(alphas) if alphas is not None else default_family()
-    rows += [store_row(p) for p in store or []]
+    rows += store_rows(store or [])
     check_output_folder(out, "--out")
     check_landscape_folder(out, resume=resume, force=force)
     seed_list = landscape_seeds(scen, seeds, seed_start)

@@ -138,6 +138,8 @@ def read_alpha_file(path: str | Path) -> list[Row]:
             raise RescueDesError(f"[{k}].name: expected a non-empty string", path=path)
         if name in names:
             raise RescueDesError(f"[{k}].name: {name!r} appears twice", path=path)
+        if name in {r.name for r in reference_rows()}:
+            raise RescueDesError(f"[{k}].name: {name!r} is a reference row's name; give your row another", path=path)
         names.add(name)
         alpha = entry.get("alpha")
         if not isinstance(alpha, list) or len(alpha) != N_FEATURES:
@@ -155,15 +157,27 @@ def read_alpha_file(path: str | Path) -> list[Row]:
     return rows
 
 
-def store_row(path: str | Path) -> Row:
-    """A coefficient store (e.g. a learner's final α) as a row: each police keeps its own α, fixed."""
+def store_rows(paths: Sequence[str | Path]) -> list[Row]:
+    """Stores as rows, each named by as much of its path as tells it from the others (two chains'
+    ``coefficients/run-015.json`` become ``…/prl_γ0.05/coefficients/run-015`` and the like)."""
+    for parts in range(1, 1 + max((len(Path(p).resolve().parts) for p in paths), default=1)):
+        rows = [store_row(p, parts) for p in paths]
+        if len({r.name for r in rows}) == len(rows):
+            return rows
+    return rows  # the same file twice: _with_reference says so
+
+
+def store_row(path: str | Path, parts: int = 1) -> Row:
+    """A coefficient store (e.g. a learner's final α) as a row: each police keeps its own α, fixed;
+    named by the last ``parts`` parts of its path."""
     from rescue_des.police.coefficients import load_coefficients
 
     store = load_coefficients(path)
     per_police = {str(k): tuple(float(a) for a in v["alpha"]) for k, v in store["police"].items()}
     if not per_police:
         raise RescueDesError("key 'police': the store holds no police", path=path)
-    return Row(f"store {Path(path).stem} ({store['method']})", "fixed", per_police=per_police, kind="store")
+    shown = "/".join(Path(path).resolve().with_suffix("").parts[-parts:])
+    return Row(f"store {shown} ({store['method']})", "fixed", per_police=per_police, kind="store")
 
 
 def landscape_seeds(scenario: Scenario, n: int, start: int = 1) -> list[int]:
@@ -408,10 +422,19 @@ def run_landscape(
 
 
 def _with_reference(rows: Sequence[Row]) -> list[Row]:
-    """The rows with the four references first (uniform is what every row is compared with)."""
-    names = {r.name for r in rows}
-    refs = [r for r in reference_rows() if r.name not in names]
-    return refs + list(rows)
+    """The rows with the references first (uniform is what every row is compared with). Names
+    are the rows' identity in the table and the run log, so two rows may not share one, and a
+    row named like a reference must be that reference (else "uniform" would silently change)."""
+    given: dict[str, Row] = {}
+    for row in rows:
+        if row.name in given:
+            raise RescueDesError(f"row {row.name!r} is given twice: each row needs its own name")
+        given[row.name] = row
+    refs = {r.name: r for r in reference_rows()}
+    for name, row in given.items():
+        if name in refs and row != refs[name]:
+            raise RescueDesError(f"row {name!r}: that is a reference row's name; give your row another name")
+    return [r for name, r in refs.items() if name not in given] + list(rows)
 
 
 def _finite(x):

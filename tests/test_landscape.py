@@ -137,6 +137,7 @@ def test_a_store_is_a_row_of_per_police_alpha(tmp_path):
             ["[1].name", "twice"],
         ),
         ('[{"name": "a", "alpha": [1, 1, 1, 1, 1, 1, 1, 1], "gamma": 1}]', ["[0].gamma", "unknown key"]),
+        ('[{"name": "uniform", "alpha": [2, 1, 1, 1, 1, 1, 1, 1]}]', ["[0].name", "reference row"]),
         ('[{"alpha": [1, 1, 1, 1, 1, 1, 1, 1]}]', ["[0].name"]),
     ],
 )
@@ -148,6 +149,29 @@ def test_bad_alpha_files_get_one_line(cli, tmp_path, content, needles):
     assert_one_line_error(
         cli("landscape", "--alphas", path, "--seeds", "2", "--out", tmp_path / "o"), str(path), *needles
     )
+
+
+def test_rows_are_named_apart(tmp_path):
+    """Two chains' final stores share a file name: their rows are told apart by their folders;
+    one row given twice, or a row taking a reference's name, is an error, not a silent merge."""
+    from rescue_des.landscape import _with_reference, reference_rows, store_rows
+
+    content = {"method": "prl", "police": {"0": {"method": "prl", "alpha": [2.0] * 8}}}
+    a = save_coefficients(tmp_path / "prl_a" / "coefficients" / "run-015.json", content)
+    b = save_coefficients(tmp_path / "prl_b" / "coefficients" / "run-015.json", content)
+    rows = store_rows([a, b])
+    assert [r.name for r in rows] == [
+        "store prl_a/coefficients/run-015 (prl)",
+        "store prl_b/coefficients/run-015 (prl)",
+    ]
+    assert [r.name for r in store_rows([a])] == ["store run-015 (prl)"]
+    with pytest.raises(RescueDesError, match="given twice"):
+        _with_reference(store_rows([a, a]))
+    fake_uniform = Row("uniform", "fixed", (2.0, 1, 1, 1, 1, 1, 1, 1))
+    with pytest.raises(RescueDesError, match="reference row's name"):
+        _with_reference([fake_uniform])
+    as_itself = _with_reference([reference_rows()[0]])  # a reference given as itself is fine
+    assert sorted(r.name for r in as_itself) == sorted(r.name for r in reference_rows())
 
 
 def test_bad_stores_and_options_get_one_line(cli, tmp_path):
