@@ -89,11 +89,15 @@ class Simulation(AgentWorldAPI, RewardAccounting, ScriptRunner, ScoreSampler):
         city = self.prepared.city
         self.city = city
         self.env = simpy.Environment()
-        self.live = LiveParams({key: _dotted(scenario, key) for key in _settable()})
-        self.live.values["police.clear_rate"] = clear_rate_for(scenario)
+        self.fire_params = fire_params or fire_params_for(scenario)
+        # the values this run takes from its map's kind filled in: what scripts start from and
+        # what a recording states
+        self._as_run = scenario.with_changes(
+            **{"police.clear_rate": clear_rate_for(scenario), "fire.air_loss": self.fire_params.air_loss}
+        )
+        self.live = LiveParams({key: _dotted(self._as_run, key) for key in _settable()})
 
         # buildings
-        self.fire_params = fire_params or fire_params_for(scenario)
         self.non_flammable = city.special_buildings()
         self.fire_state = fire.init_fire(
             city.building_ground_area,
@@ -316,9 +320,7 @@ class Simulation(AgentWorldAPI, RewardAccounting, ScriptRunner, ScoreSampler):
     def scenario_as_run(self) -> Scenario:
         """The scenario with the values this run took from its map's kind filled in (clear rate,
         air loss), so that a recording states what ran and re-runs the same from its scenario."""
-        return self.scenario.with_changes(
-            **{"police.clear_rate": clear_rate_for(self.scenario), "fire.air_loss": self.fire_params.air_loss}
-        )
+        return self._as_run
 
     # ---- the run ------------------------------------------------------------------------
     def run(self) -> RunResult:

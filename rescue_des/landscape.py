@@ -127,6 +127,7 @@ def read_alpha_file(path: str | Path) -> list[Row]:
     if not isinstance(data, list) or not data:
         raise RescueDesError('expected a non-empty JSON list of {"name": ..., "alpha": [8 numbers]}', path=path)
     rows, names = [], set()
+    reference_names = {r.name for r in reference_rows()}
     for k, entry in enumerate(data):
         if not isinstance(entry, dict):
             raise RescueDesError(f"[{k}]: expected an object with 'name' and 'alpha'", path=path)
@@ -138,7 +139,7 @@ def read_alpha_file(path: str | Path) -> list[Row]:
             raise RescueDesError(f"[{k}].name: expected a non-empty string", path=path)
         if name in names:
             raise RescueDesError(f"[{k}].name: {name!r} appears twice", path=path)
-        if name in {r.name for r in reference_rows()}:
+        if name in reference_names:
             raise RescueDesError(f"[{k}].name: {name!r} is a reference row's name; give your row another", path=path)
         names.add(name)
         alpha = entry.get("alpha")
@@ -158,26 +159,39 @@ def read_alpha_file(path: str | Path) -> list[Row]:
 
 
 def store_rows(paths: Sequence[str | Path]) -> list[Row]:
-    """Stores as rows, each named by as much of its path as tells it from the others (two chains'
+    """Coefficient stores (e.g. learners' final α) as rows: each police keeps its own α, fixed.
+    Each is named by as much of its path as tells it from the others (two chains'
     ``coefficients/run-015.json`` become ``…/prl_γ0.05/coefficients/run-015`` and the like)."""
-    for parts in range(1, 1 + max((len(Path(p).resolve().parts) for p in paths), default=1)):
-        rows = [store_row(p, parts) for p in paths]
-        if len({r.name for r in rows}) == len(rows):
-            return rows
-    return rows  # the same file twice: _with_reference says so
+    stores = [_store_alpha(p) for p in paths]
+    depth = max((len(Path(p).resolve().parts) for p in paths), default=1)
+    for parts in range(1, depth + 1):
+        names = [f"store {_path_tail(p, parts)} ({method})" for p, (_, method) in zip(paths, stores, strict=True)]
+        if len(set(names)) == len(names):
+            break  # else (the same file twice) _with_reference refuses the repeated name
+    return [
+        Row(name, "fixed", per_police=per_police, kind="store")
+        for name, (per_police, _) in zip(names, stores, strict=True)
+    ]
 
 
-def store_row(path: str | Path, parts: int = 1) -> Row:
-    """A coefficient store (e.g. a learner's final α) as a row: each police keeps its own α, fixed;
-    named by the last ``parts`` parts of its path."""
+def store_row(path: str | Path) -> Row:
+    """One coefficient store as a row, named by its file."""
+    return store_rows([path])[0]
+
+
+def _store_alpha(path: str | Path) -> tuple[dict[str, tuple[float, ...]], str]:
+    """(α per police, method) of a coefficient store."""
     from rescue_des.police.coefficients import load_coefficients
 
     store = load_coefficients(path)
     per_police = {str(k): tuple(float(a) for a in v["alpha"]) for k, v in store["police"].items()}
     if not per_police:
         raise RescueDesError("key 'police': the store holds no police", path=path)
-    shown = "/".join(Path(path).resolve().with_suffix("").parts[-parts:])
-    return Row(f"store {shown} ({store['method']})", "fixed", per_police=per_police, kind="store")
+    return per_police, store["method"]
+
+
+def _path_tail(path: str | Path, parts: int) -> str:
+    return "/".join(Path(path).resolve().with_suffix("").parts[-parts:])
 
 
 def landscape_seeds(scenario: Scenario, n: int, start: int = 1) -> list[int]:

@@ -35,7 +35,8 @@ Modelling choices where SPEC leaves room (each is tested):
   clearing order already moves the score by 9 points). At 10 neither kind of city's police open
   all their debris within a run (Virtual City's ``blockades.lst`` lays about 31,000 m² on every
   seed, 310 cycles of clearing for each of its ten police; the default city's quake about
-  40,000 m² on seed 1, 400), so the order decides more. A scenario's ``[police] clear_rate`` overrides both (``engine.clear_rate_for``).
+  40,000 m² on seed 1, 400), so the order decides more. A scenario's ``[police] clear_rate``
+  overrides both (``engine.clear_rate_for``).
 * **Passable**: ``width − block ≥ passage_width`` (the scenario's ``[disaster] passage_width``,
   3 m by default; the function's own default is SPEC's example of 2 m), and a road with no block
   at all is always passable (some legacy roads are narrower than that and must stay usable).
