@@ -146,6 +146,8 @@ def test_counts_are_bounded(cli, args, needles):
         ("[fire]\nair_loss = 1.5\n", "fire.air_loss"),
         ("[fire]\nair_lost = 0.1\n", "fire.air_lost"),
         ("[perception]\nfar_fire_m_per_cycle = -1\n", "perception.far_fire_m_per_cycle"),
+        ("[police]\nclear_rate = 0\n", "police.clear_rate"),
+        ('[police]\nclear_rate = "fast"\n', "police.clear_rate"),
     ],
 )
 def test_scenario_counts_are_bounded(cli, tmp_path, toml, key):

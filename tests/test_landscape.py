@@ -174,6 +174,13 @@ def test_rows_are_named_apart(tmp_path):
     assert sorted(r.name for r in as_itself) == sorted(r.name for r in reference_rows())
 
 
+def test_a_store_given_twice_gets_one_line(cli, tmp_path):
+    store = save_coefficients(tmp_path / "s.json", {"method": "prl", "police": {"0": {"alpha": [2.0] * 8}}})
+    res = cli("landscape", "--store", store, "--store", store, "--seeds", "2", "--out", tmp_path / "o")
+    assert_one_line_error(res, "given twice")
+    assert not (tmp_path / "o" / "landscape.json").exists()
+
+
 def test_bad_stores_and_options_get_one_line(cli, tmp_path):
     store = tmp_path / "s.json"
     store.write_text(json.dumps({"format": "rescue_des.coefficients", "version": 1, "method": "prl", "police": []}))
