@@ -20,7 +20,6 @@ that paired gain and its p are the honest figure. The checked vectors are writte
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -30,7 +29,9 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from rescue_des.experiments import run_tasks  # noqa: E402 - after the path is set
+from rescue_des.atomic import write_json_atomic  # noqa: E402 - after the path is set
+from rescue_des.errors import Interrupted, RescueDesError  # noqa: E402
+from rescue_des.experiments import run_tasks  # noqa: E402
 from rescue_des.landscape import SHORT, Cell, Row, landscape_seeds, paired_interval, reference_rows, run_cell  # noqa: E402
 from rescue_des.police.features import N_FEATURES  # noqa: E402
 from rescue_des.scenario import load_scenario  # noqa: E402
@@ -65,6 +66,13 @@ def main() -> int:
     ap.add_argument("--search-seed", type=int, default=2026, help="seed of the search's own draws")
     ap.add_argument("--alphas-out", default="out/search_alpha.json")
     args = ap.parse_args()
+    for name, low in (("seeds", 2), ("generations", 1), ("population", 2), ("elite", 2), ("check", 1), ("jobs", 1)):
+        if getattr(args, name) < low:
+            ap.error(f"--{name} must be at least {low}, got {getattr(args, name)}")
+    if args.elite > args.population:
+        ap.error(f"--elite ({args.elite}) must not exceed --population ({args.population})")
+    if not args.sigma > 0:
+        ap.error(f"--sigma must be above 0, got {args.sigma}")
 
     scenario = load_scenario(args.scenario)
     train = landscape_seeds(scenario, args.seeds)
@@ -91,7 +99,7 @@ def main() -> int:
         draws = np.argsort(-np.array(gains[1:]), kind="stable")[: args.elite] + 1
         elite = np.array([logs[k] for k in draws])
         mu = elite.mean(axis=0)
-        sigma = np.maximum(elite.std(axis=0, ddof=1) if len(elite) > 1 else sigma, SIGMA_FLOOR)
+        sigma = np.maximum(elite.std(axis=0, ddof=1), SIGMA_FLOOR)
         best = int(np.argmax(gains))
         print(
             f"generation {g}: mean α {gains[0]:+.2f} · best draw {gains[best]:+.2f} ({rows[best].name}) · "
@@ -111,10 +119,14 @@ def main() -> int:
         )
     out = Path(args.alphas_out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps([{"name": r.name, "alpha": list(r.alpha)} for r in rows], indent=1) + "\n")
+    write_json_atomic(out, [{"name": r.name, "alpha": list(r.alpha)} for r in rows])
     print(f"\n{len(tried)} vectors tried on {len(train)} seeds, {time.perf_counter() - t0:.0f} s; checked α: {out}")
     return 0
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    try:
+        raise SystemExit(main())
+    except (RescueDesError, Interrupted) as exc:  # bad input or Ctrl-C: one line, no traceback
+        print(f"error: {exc}", file=sys.stderr)
+        raise SystemExit(130 if isinstance(exc, Interrupted) else 2) from None

@@ -226,3 +226,29 @@ def test_no_debris_row_meets_the_same_disaster_with_every_road_open():
     assert without.roads.passable().all()
     assert np.array_equal(with_debris.brokenness, without.brokenness)
     assert np.array_equal(with_debris.damage.collapse > 0, without.damage.collapse > 0)
+
+
+def test_the_alpha_search_writes_an_alpha_file_the_landscape_reads_and_is_repeatable(tmp_path):
+    """``bench/search_alpha.py`` on tiny settings: the same search seed gives the same checked α,
+    the file is a valid ``--alphas`` input, and a bad argument is one line with exit 2."""
+    import subprocess
+    import sys
+
+    script = str(Path(__file__).resolve().parents[1] / "bench" / "search_alpha.py")
+    tiny = ["--seeds", "2", "--generations", "2", "--population", "2", "--elite", "2", "--check", "2"]
+    outs = []
+    for k in range(2):
+        out = tmp_path / f"alphas{k}.json"
+        cmd = [sys.executable, script, "scenarios/virtual_city.toml", *tiny, "--cycles", "20", "--alphas-out", str(out)]
+        done = subprocess.run(cmd, capture_output=True, text=True, cwd=Path(__file__).resolve().parents[1])
+        assert done.returncode == 0, done.stderr
+        assert "fresh seeds" in done.stdout and "generation 2:" in done.stdout
+        outs.append(json.loads(out.read_text()))
+    assert outs[0] == outs[1]
+    rows = read_alpha_file(tmp_path / "alphas0.json")
+    assert [r.name for r in rows] == ["search best 1", "search best 2"]
+    assert all(len(r.alpha) == N_FEATURES and min(r.alpha) > 0 for r in rows)
+    bad = subprocess.run(
+        [sys.executable, script, "scenarios/virtual_city.toml", "--seeds", "1"], capture_output=True, text=True
+    )
+    assert bad.returncode == 2 and bad.stderr.strip().splitlines()[-1].endswith("--seeds must be at least 2, got 1")
