@@ -20,8 +20,8 @@ import simpy
 from rescue_des import events as ev
 from rescue_des import score as scoring
 from rescue_des.agents.world_api import AgentWorldAPI
-from rescue_des.city.load import load_city
-from rescue_des.city.prepared import PreparedCity, prepare_city
+from rescue_des.city.cache import prepared_city
+from rescue_des.city.prepared import PreparedCity
 from rescue_des.comms import Comms
 from rescue_des.hazards import collapse, fire, injury
 from rescue_des.result import RunResult
@@ -83,9 +83,7 @@ class Simulation(AgentWorldAPI, RewardAccounting, ScriptRunner, ScoreSampler):
         self.bus = ev.EventBus()
         for sink in sinks:
             self.bus.subscribe(sink)
-        self.prepared = prepared or prepare_city(
-            load_city(scenario), scenario.police.free_police, seed=scenario.map.generate.seed
-        )
+        self.prepared = prepared or prepared_city(scenario)  # kept from this process's last run of the city
         city = self.prepared.city
         self.city = city
         self.env = simpy.Environment()

@@ -1,0 +1,97 @@
+"""The prepared city of a scenario, kept per process for the next run of the same city.
+
+A landscape, a learning chain or ``reproduce`` runs one map hundreds of times, each run in a
+worker that has run it before. Loading or generating the city, its paths and partitions, and the
+tables a run derives from the map alone (``PreparedCity.memo``: sight, fire view factors, refuge
+distances) cost a tenth of a run on the papers' map; a worker keeps the last few prepared cities
+and hands the same one to the next run of that city.
+
+Two scenarios share a prepared city only when everything that makes it is equal: the scenario's
+name (a generated city carries it), its ``[map]`` and ``[population]`` sections, its free police
+(the partitions), and, for a map from files, the folder it resolves to with every file's size
+and modification time, so that a map edited between runs in one long-lived process (a Dask
+worker) is read again. What a run derives from scenario values other than these is memoised
+under keys that hold those values, and runs only read what the prepared city holds, so a run
+with a kept city is the run with a fresh one (the same event digest: tested).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from collections import OrderedDict
+from collections.abc import Hashable
+from pathlib import Path
+
+import numpy as np
+
+from rescue_des.city.prepared import PreparedCity, prepare_city
+from rescue_des.scenario import Scenario
+
+KEPT_CITIES = 2  # a reproduce command alternates two scenarios of one map; a big city is hundreds of MB
+
+_kept: OrderedDict[Hashable, PreparedCity] = OrderedDict()
+
+
+def city_key(scenario: Scenario) -> Hashable:
+    """Everything a prepared city is made of (see the module's docstring)."""
+    files: tuple = ()
+    folder = ""
+    if scenario.map.format != "generated":
+        from rescue_des.city.load import map_folder
+
+        found = map_folder(scenario)
+        folder = str(found.resolve())
+        files = tuple(sorted(_signature(found)))
+    return (
+        scenario.name,
+        scenario.map.model_dump_json(),
+        scenario.population.model_dump_json(),
+        scenario.police.free_police,
+        folder,
+        files,
+    )
+
+
+def _signature(folder: Path):
+    for root, _dirs, names in os.walk(folder):
+        for name in names:
+            st = os.stat(os.path.join(root, name))
+            yield os.path.relpath(os.path.join(root, name), folder), st.st_size, st.st_mtime_ns
+
+
+def prepared_city(scenario: Scenario) -> PreparedCity:
+    """The scenario's prepared city: the kept one when this process made it before, else a new
+    one (loaded, prepared and kept, the least recently used beyond ``KEPT_CITIES`` let go)."""
+    key = city_key(scenario)
+    prepared = _kept.get(key)
+    if prepared is None:
+        from rescue_des.city.load import load_city
+
+        prepared = prepare_city(load_city(scenario), scenario.police.free_police, seed=scenario.map.generate.seed)
+        _read_only(prepared.city)
+        _kept[key] = prepared
+        while len(_kept) > KEPT_CITIES:
+            _kept.popitem(last=False)
+    _kept.move_to_end(key)
+    return prepared
+
+
+def _read_only(obj) -> None:
+    """The city's arrays cannot be written (a run that tried would change the next run's city:
+    it raises instead)."""
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if isinstance(value, np.ndarray):
+            value.setflags(write=False)
+        elif isinstance(value, tuple):
+            for v in value:
+                if isinstance(v, np.ndarray):
+                    v.setflags(write=False)
+        elif dataclasses.is_dataclass(value) and not isinstance(value, type):
+            _read_only(value)
+
+
+def forget_cities() -> None:
+    """Let every kept city go (tests; a caller that wants the memory back)."""
+    _kept.clear()
