@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import threading
 from collections import OrderedDict
 from collections.abc import Hashable
 from pathlib import Path
@@ -31,6 +32,7 @@ from rescue_des.scenario import Scenario
 KEPT_CITIES = 2  # a reproduce command alternates two scenarios of one map; a big city is hundreds of MB
 
 _kept: OrderedDict[Hashable, PreparedCity] = OrderedDict()
+_lock = threading.Lock()  # a Dask worker may run several runs at once, in threads
 
 
 def city_key(scenario: Scenario) -> Hashable:
@@ -64,16 +66,20 @@ def prepared_city(scenario: Scenario) -> PreparedCity:
     """The scenario's prepared city: the kept one when this process made it before, else a new
     one (loaded, prepared and kept, the least recently used beyond ``KEPT_CITIES`` let go)."""
     key = city_key(scenario)
-    prepared = _kept.get(key)
-    if prepared is None:
-        from rescue_des.city.load import load_city
+    with _lock:
+        prepared = _kept.get(key)
+        if prepared is not None:
+            _kept.move_to_end(key)
+            return prepared
+    from rescue_des.city.load import load_city
 
-        prepared = prepare_city(load_city(scenario), scenario.police.free_police, seed=scenario.map.generate.seed)
-        _read_only(prepared.city)
-        _kept[key] = prepared
+    prepared = prepare_city(load_city(scenario), scenario.police.free_police, seed=scenario.map.generate.seed)
+    _read_only(prepared.city)
+    with _lock:  # two threads that made the same city at once: the first one kept is everyone's
+        prepared = _kept.setdefault(key, prepared)
+        _kept.move_to_end(key)
         while len(_kept) > KEPT_CITIES:
             _kept.popitem(last=False)
-    _kept.move_to_end(key)
     return prepared
 
 
@@ -94,4 +100,5 @@ def _read_only(obj) -> None:
 
 def forget_cities() -> None:
     """Let every kept city go (tests; a caller that wants the memory back)."""
-    _kept.clear()
+    with _lock:
+        _kept.clear()
