@@ -1,9 +1,10 @@
 """What a worker gains by keeping the prepared city between runs of one map (``city.cache``).
 
 A landscape, a learning chain and ``reproduce`` run one map hundreds of times in a few workers.
-Each seed here runs twice in a row, interleaved: once after letting every kept city go (what
-every run paid before: load or generate the map, its paths, partitions and the tables of
-``PreparedCity.memo``) and once on the kept city; both must give the same event digest. Prints
+Each seed here runs twice in a row: once after letting every kept city go (what every run paid
+before: load or generate the map, its paths, partitions and the tables of ``PreparedCity.memo``)
+and once on the kept city, the fresh side first on odd seeds and second on even ones; both must
+give the same event digest. Prints
 the per-run times (best over seeds, CPU s) and their ratio.
 
     python bench/bench_kept_city.py [--seeds 5] [--cycles 300]
@@ -41,14 +42,14 @@ def main() -> int:
             continue
         fresh, kept, same = [], [], True
         for seed in range(1, args.seeds + 1):
-            forget_cities()
-            t = time.process_time()
-            a = run(scenario, seed=seed, cycles=args.cycles)
-            fresh.append(time.process_time() - t)
-            t = time.process_time()
-            b = run(scenario, seed=seed, cycles=args.cycles)
-            kept.append(time.process_time() - t)
-            same &= a.digest == b.digest
+            digests = []
+            for side in ("fresh", "kept") if seed % 2 else ("kept", "fresh"):  # alternate which goes first
+                if side == "fresh":
+                    forget_cities()
+                t = time.process_time()
+                digests.append(run(scenario, seed=seed, cycles=args.cycles).digest)
+                (fresh if side == "fresh" else kept).append(time.process_time() - t)
+            same &= digests[0] == digests[1]
         print(
             f"{label:>9} {args.seeds:>5} {min(fresh):>12.3f} {min(kept):>11.3f} {min(kept) / min(fresh):>12.3f}  "
             f"{'equal' if same else 'DIFFER'}"

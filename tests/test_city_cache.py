@@ -81,3 +81,30 @@ def test_a_kept_city_cannot_be_written():
     with pytest.raises(ValueError, match="read-only"):
         city.population.civilians[0] = 0
     assert isinstance(city.node_xy, np.ndarray) and not city.node_xy.flags.writeable
+
+
+def test_runs_take_their_city_from_the_cache(monkeypatch):
+    """The engine asks the cache: a second run of the same city loads no map."""
+    import rescue_des.city.load as load
+
+    loads = []
+    real = load.load_city
+    monkeypatch.setattr(load, "load_city", lambda scenario: loads.append(1) or real(scenario))
+    scen = default_scenario()
+    run(scen, seed=1, cycles=5)
+    run(scen.with_changes(**{"disaster.debris": False}), seed=2, cycles=5)
+    assert len(loads) == 1
+
+
+def test_everything_a_kept_city_holds_is_read_only():
+    scen = default_scenario()
+    run(scen, seed=1, cycles=5)  # builds the memo tables (sight, fire view factors, path geometry)
+    prepared = prepared_city(scen)
+    assert prepared._memo, "the run memoised no table"
+    for array in (prepared.path_mid, prepared.path_partition, prepared.graph.head, prepared.city.building_ground_area):
+        assert not array.flags.writeable
+    weights = next(v for k, v in prepared._memo.items() if k[0] == "fire_weights")
+    with pytest.raises(ValueError, match="read-only"):
+        weights.data[0] = 1.0
+    with pytest.raises(ValueError, match="read-only"):
+        prepared.refuge_distances()[1][0, 0] = 0.0

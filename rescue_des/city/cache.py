@@ -3,28 +3,27 @@
 A landscape, a learning chain or ``reproduce`` runs one map hundreds of times, each run in a
 worker that has run it before. Loading or generating the city, its paths and partitions, and the
 tables a run derives from the map alone (``PreparedCity.memo``: sight, fire view factors, refuge
-distances) cost a tenth of a run on the papers' map; a worker keeps the last few prepared cities
-and hands the same one to the next run of that city.
+distances) cost a sixteenth of a 300-cycle run on the papers' map and a tenth on the default
+city (``bench/bench_kept_city.py``); a worker keeps the last two prepared cities and hands the
+same one to the next run of that city. A kept city is read-only throughout
+(``PreparedCity.make_read_only``): a run that tried to write to it would raise.
 
 Two scenarios share a prepared city only when everything that makes it is equal: the scenario's
 name (a generated city carries it), its ``[map]`` and ``[population]`` sections, its free police
-(the partitions), and, for a map from files, the folder it resolves to with every file's size
-and modification time, so that a map edited between runs in one long-lived process (a Dask
-worker) is read again. What a run derives from scenario values other than these is memoised
+(the partitions), and, for a map from files, the folder it resolves to with every file's size,
+modification and change times and inode, so that a map edited between runs in one long-lived
+process (a Dask worker) is read again. What a run derives from scenario values other than these is memoised
 under keys that hold those values, and runs only read what the prepared city holds, so a run
 with a kept city is the run with a fresh one (the same event digest: tested).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import threading
 from collections import OrderedDict
 from collections.abc import Hashable
 from pathlib import Path
-
-import numpy as np
 
 from rescue_des.city.prepared import PreparedCity, prepare_city
 from rescue_des.scenario import Scenario
@@ -33,6 +32,7 @@ KEPT_CITIES = 2  # a reproduce command alternates two scenarios of one map; a bi
 
 _kept: OrderedDict[Hashable, PreparedCity] = OrderedDict()
 _lock = threading.Lock()  # a Dask worker may run several runs at once, in threads
+_building: dict[Hashable, threading.Lock] = {}  # one lock per city being made
 
 
 def city_key(scenario: Scenario) -> Hashable:
@@ -59,7 +59,13 @@ def _signature(folder: Path):
     for root, _dirs, names in os.walk(folder):
         for name in names:
             st = os.stat(os.path.join(root, name))
-            yield os.path.relpath(os.path.join(root, name), folder), st.st_size, st.st_mtime_ns
+            yield (
+                os.path.relpath(os.path.join(root, name), folder),
+                st.st_size,
+                st.st_mtime_ns,
+                st.st_ctime_ns,
+                st.st_ino,
+            )
 
 
 def prepared_city(scenario: Scenario) -> PreparedCity:
@@ -67,38 +73,27 @@ def prepared_city(scenario: Scenario) -> PreparedCity:
     one (loaded, prepared and kept, the least recently used beyond ``KEPT_CITIES`` let go)."""
     key = city_key(scenario)
     with _lock:
-        prepared = _kept.get(key)
-        if prepared is not None:
-            _kept.move_to_end(key)
-            return prepared
-    from rescue_des.city.load import load_city
+        building = _building.setdefault(key, threading.Lock())
+    with building:  # threads that want the same city wait for the one that makes it
+        with _lock:
+            prepared = _kept.get(key)
+            if prepared is not None:
+                _kept.move_to_end(key)
+                return prepared
+        from rescue_des.city.load import load_city
 
-    prepared = prepare_city(load_city(scenario), scenario.police.free_police, seed=scenario.map.generate.seed)
-    _read_only(prepared.city)
-    with _lock:  # two threads that made the same city at once: the first one kept is everyone's
-        prepared = _kept.setdefault(key, prepared)
-        _kept.move_to_end(key)
-        while len(_kept) > KEPT_CITIES:
-            _kept.popitem(last=False)
-    return prepared
-
-
-def _read_only(obj) -> None:
-    """The city's arrays cannot be written (a run that tried would change the next run's city:
-    it raises instead)."""
-    for f in dataclasses.fields(obj):
-        value = getattr(obj, f.name)
-        if isinstance(value, np.ndarray):
-            value.setflags(write=False)
-        elif isinstance(value, tuple):
-            for v in value:
-                if isinstance(v, np.ndarray):
-                    v.setflags(write=False)
-        elif dataclasses.is_dataclass(value) and not isinstance(value, type):
-            _read_only(value)
+        prepared = prepare_city(load_city(scenario), scenario.police.free_police, seed=scenario.map.generate.seed)
+        prepared.make_read_only()
+        with _lock:
+            _kept[key] = prepared
+            while len(_kept) > KEPT_CITIES:
+                gone, _ = _kept.popitem(last=False)
+                _building.pop(gone, None)
+        return prepared
 
 
 def forget_cities() -> None:
     """Let every kept city go (tests; a caller that wants the memory back)."""
     with _lock:
         _kept.clear()
+        _building.clear()

@@ -117,9 +117,14 @@ class City:
 
 
 def _cached(obj: object, name: str, make):
+    """A value derived from an immutable city, made once; an array comes back read-only (it is
+    shared by every caller, and every run of a kept city)."""
     cache = obj.__dict__.setdefault("_cache", {})
     if name not in cache:
-        cache[name] = make()
+        value = make()
+        if isinstance(value, np.ndarray):
+            value.setflags(write=False)
+        cache[name] = value
     return cache[name]
 
 

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import scipy.sparse as sp
 
 from rescue_des.city.model import City
 from rescue_des.city.partition import assigned_count, partition_paths, path_midpoints
@@ -26,15 +27,28 @@ class PreparedCity:
     path_partition: np.ndarray  # (P,) partition label of each path
     police_partition: np.ndarray  # (n_police,) label of each police's territory, -1 for free police
     _memo: dict[Hashable, Any] = field(default_factory=dict, repr=False, compare=False)
+    _read_only: list[bool] = field(default_factory=lambda: [False], repr=False, compare=False)
 
     def memo(self, key: Hashable, build: Callable[[], Any]) -> Any:
         """What ``build`` makes of this city, made once per ``key`` and kept: the tables a run
         derives from the map alone (fire view factors, sight, refuge distances) cost a big
         city's run a tenth of its time, and a landscape runs the same city hundreds of times.
-        Callers only read what they get."""
+        Callers only read what they get (read-only arrays once ``make_read_only`` was called).
+        The keys hold every scenario value a table depends on; the tables stay as long as the
+        prepared city does (one per sight range asked, for instance)."""
         if key not in self._memo:
-            self._memo[key] = build()
+            value = build()
+            if self._read_only[0]:
+                read_only(value)
+            self._memo[key] = value
         return self._memo[key]
+
+    def make_read_only(self) -> None:
+        """Every array this prepared city holds, and every table it memoises from now on, cannot
+        be written: a city shared by many runs (``city.cache``) that one run tried to change
+        raises instead of changing the next run."""
+        self._read_only[0] = True
+        read_only(self)
 
     @property
     def n_partitions(self) -> int:
@@ -58,6 +72,34 @@ class PreparedCity:
         from rescue_des.city.graph_export import to_networkx
 
         return to_networkx(self.city, self.paths)
+
+
+def read_only(obj: Any, _seen: set[int] | None = None) -> None:
+    """Make every numpy array reachable from ``obj`` read-only: arrays, sparse matrices' arrays,
+    and what dataclasses, objects, dicts, lists and tuples hold."""
+    seen = set() if _seen is None else _seen
+    if id(obj) in seen or obj is None or isinstance(obj, str | bytes | int | float | bool | type):
+        return
+    seen.add(id(obj))
+    if isinstance(obj, np.ndarray):
+        obj.setflags(write=False)
+        return
+    if sp.issparse(obj):
+        for name in ("data", "indices", "indptr", "row", "col", "offsets"):
+            part = getattr(obj, name, None)
+            if isinstance(part, np.ndarray):
+                part.setflags(write=False)
+        return
+    if isinstance(obj, dict):
+        items = obj.values()
+    elif isinstance(obj, list | tuple | set | frozenset):
+        items = obj
+    elif hasattr(obj, "__dict__"):
+        items = vars(obj).values()
+    else:
+        return
+    for item in list(items):
+        read_only(item, seen)
 
 
 def prepare_city(city: City, free_police: int, seed: int) -> PreparedCity:
