@@ -3,8 +3,8 @@
 A landscape, a learning chain or ``reproduce`` runs one map hundreds of times, each run in a
 worker that has run it before. Loading or generating the city, its paths and partitions, and the
 tables a run derives from the map alone (``PreparedCity.memo``: sight, fire view factors, refuge
-distances) cost a sixteenth of a 300-cycle run on the papers' map and a tenth on the default
-city (``bench/bench_kept_city.py``); a worker keeps the last two prepared cities and hands the
+distances) cost about a tenth of a 300-cycle run on the papers' map and on the default city
+(``bench/bench_kept_city.py``); a worker keeps the last two prepared cities and hands the
 same one to the next run of that city. A kept city is read-only throughout
 (``PreparedCity.make_read_only``): a run that tried to write to it would raise.
 
