@@ -6,7 +6,9 @@ can come closer. Each generation draws ``--population`` α vectors log-normally 
 current mean (ln α ~ N(μ, σ²) per feature; the first generation is centred on α = 1), runs each
 on the same ``--seeds`` training seeds as uniform (paired: the same disasters), and moves μ and
 σ toward the ``--elite`` vectors of largest mean paired gain over uniform. The generation's mean
-α itself runs too, so the table shows where the search stands, not only its luckiest draw.
+α itself runs too, so the table shows where the search stands, not only its luckiest draw
+(in the first generation that is α = 1: uniform again). Every α is rounded to four decimals,
+which is what runs and what the α file holds; the mean and spread move with the unrounded draws.
 
 Selecting the best of many on a few seeds flatters it (the winner's curse), so at the end the
 ``--check`` best vectors of the whole search (by training gain) run again, with uniform, on
