@@ -17,6 +17,7 @@ that paired gain and its p are the honest figure. The checked vectors are writte
 (``--alphas-out``) that ``rescue-des landscape --alphas`` takes.
 
     python bench/search_alpha.py scenarios/vc2006.toml --seeds 10 --generations 5 --jobs 2
+    python bench/search_alpha.py SCENARIO --scheduler tcp://HOST:8786   # on a Dask cluster
 """
 
 from __future__ import annotations
@@ -41,11 +42,13 @@ from rescue_des.scenario import load_scenario  # noqa: E402
 SIGMA_FLOOR = 0.15  # ln units: the search keeps looking at least ±16 % around its mean
 
 
-def evaluate(scenario, rows: list[Row], seeds: list[int], jobs: int, cycles: int | None) -> dict[str, list[float]]:
+def evaluate(
+    scenario, rows: list[Row], seeds: list[int], jobs: int, cycles: int | None, scheduler: str | None = None
+) -> dict[str, list[float]]:
     """Scores per row name, in seed order (every row on every seed, in parallel)."""
     cells = [Cell(scenario, row, s, cycles) for row in rows for s in seeds]
     scores: dict[str, dict[int, float]] = {row.name: {} for row in rows}
-    for k, result in run_tasks(run_cell, cells, jobs=jobs):
+    for k, result in run_tasks(run_cell, cells, jobs=jobs, scheduler=scheduler):
         scores[cells[k].row.name][cells[k].seed] = result["score"]
     return {name: [by_seed[s] for s in seeds] for name, by_seed in scores.items()}
 
@@ -64,6 +67,7 @@ def main() -> int:
     ap.add_argument("--sigma", type=float, default=1.0, help="first spread of ln α (1.0: factors of e)")
     ap.add_argument("--check", type=int, default=3, help="best vectors re-run on fresh seeds")
     ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--scheduler", default=None, help="a Dask scheduler address, or 'local' (as landscape's)")
     ap.add_argument("--cycles", type=int, default=None)
     ap.add_argument("--search-seed", type=int, default=2026, help="seed of the search's own draws")
     ap.add_argument("--alphas-out", default="out/search_alpha.json")
@@ -83,7 +87,7 @@ def main() -> int:
     rng = np.random.default_rng(args.search_seed)
     mu, sigma = np.zeros(N_FEATURES), np.full(N_FEATURES, args.sigma)
     t0 = time.perf_counter()
-    base = evaluate(scenario, [uniform], train, args.jobs, args.cycles)[uniform.name]
+    base = evaluate(scenario, [uniform], train, args.jobs, args.cycles, args.scheduler)[uniform.name]
     print(f"{scenario.name}: uniform on training seeds {train[0]}…: mean {np.mean(base):.2f}", flush=True)
     tried: list[tuple[float, float, np.ndarray]] = []  # (training gain, p, α)
     for g in range(1, args.generations + 1):
@@ -92,7 +96,7 @@ def main() -> int:
         rows = [
             Row(f"g{g} mean" if k == 0 else f"g{g} #{k}", "fixed", tuple(map(float, a))) for k, a in enumerate(alphas)
         ]
-        scores = evaluate(scenario, rows, train, args.jobs, args.cycles)
+        scores = evaluate(scenario, rows, train, args.jobs, args.cycles, args.scheduler)
         gains = []
         for row, alpha in zip(rows, alphas, strict=True):
             gain, _, _, p = paired_interval(scores[row.name], base)
@@ -111,7 +115,7 @@ def main() -> int:
     tried.sort(key=lambda t: -t[0])
     picked = tried[: args.check]
     rows = [Row(f"search best {k + 1}", "fixed", tuple(map(float, a))) for k, (_, _, a) in enumerate(picked)]
-    scores = evaluate(scenario, [uniform, *rows], fresh, args.jobs, args.cycles)
+    scores = evaluate(scenario, [uniform, *rows], fresh, args.jobs, args.cycles, args.scheduler)
     print(f"\nfresh seeds {fresh[0]}… ({len(fresh)}): uniform mean {np.mean(scores[uniform.name]):.2f}")
     print(f"{'row':<15} {'train gain':>10} {'train p':>8} {'fresh gain':>10} {'95 % interval':>17} {'fresh p':>8}  α")
     for row, (gain, p, alpha) in zip(rows, picked, strict=True):
