@@ -7,7 +7,6 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy.sparse as sp
 
 from rescue_des.city.model import City
 from rescue_des.city.partition import assigned_count, partition_paths, path_midpoints
@@ -27,7 +26,7 @@ class PreparedCity:
     path_partition: np.ndarray  # (P,) partition label of each path
     police_partition: np.ndarray  # (n_police,) label of each police's territory, -1 for free police
     _memo: dict[Hashable, Any] = field(default_factory=dict, repr=False, compare=False)
-    _read_only: list[bool] = field(default_factory=lambda: [False], repr=False, compare=False)
+    _read_only: bool = field(default=False, repr=False, compare=False)
 
     def memo(self, key: Hashable, build: Callable[[], Any]) -> Any:
         """What ``build`` makes of this city, made once per ``key`` and kept: the tables a run
@@ -38,7 +37,7 @@ class PreparedCity:
         prepared city does (one per sight range asked, for instance)."""
         if key not in self._memo:
             value = build()
-            if self._read_only[0]:
+            if self._read_only:
                 read_only(value)
             self._memo[key] = value
         return self._memo[key]
@@ -47,7 +46,7 @@ class PreparedCity:
         """Every array this prepared city holds, and every table it memoises from now on, cannot
         be written: a city shared by many runs (``city.cache``) that one run tried to change
         raises instead of changing the next run."""
-        self._read_only[0] = True
+        object.__setattr__(self, "_read_only", True)
         read_only(self)
 
     @property
@@ -75,20 +74,14 @@ class PreparedCity:
 
 
 def read_only(obj: Any, _seen: set[int] | None = None) -> None:
-    """Make every numpy array reachable from ``obj`` read-only: arrays, sparse matrices' arrays,
-    and what dataclasses, objects, dicts, lists and tuples hold."""
+    """Make every numpy array reachable from ``obj`` read-only: arrays, and what dicts, lists,
+    tuples and objects (dataclasses, sparse matrices) hold."""
     seen = set() if _seen is None else _seen
     if id(obj) in seen or obj is None or isinstance(obj, str | bytes | int | float | bool | type):
         return
     seen.add(id(obj))
     if isinstance(obj, np.ndarray):
         obj.setflags(write=False)
-        return
-    if sp.issparse(obj):
-        for name in ("data", "indices", "indptr", "row", "col", "offsets"):
-            part = getattr(obj, name, None)
-            if isinstance(part, np.ndarray):
-                part.setflags(write=False)
         return
     if isinstance(obj, dict):
         items = obj.values()
