@@ -252,3 +252,29 @@ def test_the_alpha_search_writes_an_alpha_file_the_landscape_reads_and_is_repeat
         [sys.executable, script, "scenarios/virtual_city.toml", "--seeds", "1"], capture_output=True, text=True
     )
     assert bad.returncode == 2 and bad.stderr.strip().splitlines()[-1].endswith("--seeds must be at least 2, got 1")
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--elite", "5", "--population", "3"], "--elite (5) must not exceed --population (3)"),
+        (["--sigma", "0"], "--sigma must be above 0, got 0.0"),
+        (["--jobs", "0"], "--jobs must be at least 1, got 0"),
+        (["missing.toml"], "missing.toml: file not found"),
+    ],
+)
+def test_the_alpha_search_refuses_bad_input_in_one_line(args, needle):
+    import subprocess
+    import sys
+
+    script = str(Path(__file__).resolve().parents[1] / "bench" / "search_alpha.py")
+    scenario = [] if args[0].endswith(".toml") else ["scenarios/virtual_city.toml"]
+    done = subprocess.run(
+        [sys.executable, script, *scenario, *args],
+        capture_output=True,
+        text=True,
+        cwd=Path(__file__).resolve().parents[1],
+    )
+    assert done.returncode == 2
+    assert done.stderr.strip().splitlines()[-1].endswith(needle)
+    assert "Traceback" not in done.stderr
