@@ -4,9 +4,10 @@ Before any learner runs, a researcher wants to know whether there is anything to
 map: how far apart do sensible and less sensible orderings of the roads land? Every row is a
 police setting held fixed for a whole run — an α vector for every police, a learner's final α
 per police (a coefficient store), or a reference (uniform, expert, police standing still,
-police clearing in random order, and the same disasters with no debris on the roads: the
-bound on what any clearing order could win) — and every row meets the same disasters (the
-same seeds), so
+police clearing in random order, the same disasters with no debris on the roads: the bound on
+what any clearing order could win, and clairvoyant uniform police that decide on the world's
+true state: what knowing everything is worth to the same rule) — and every row meets the same
+disasters (the same seeds), so
 a row's score is compared with uniform's seed by seed: the paired difference with its 95 %
 interval (Student t on the differences) and the paired t-test's p.
 
@@ -37,6 +38,7 @@ from rescue_des.seeding import chain_seed
 
 REFERENCE = "uniform"
 NO_DEBRIS = "no debris (bound)"
+CLAIRVOYANT = "clairvoyant (α = 1 on the true state)"
 RANDOM_FAMILY_SEED = 2006  # the log-uniform rows of the default family are the same everywhere
 RANDOM_ROWS = 12
 SHORT = ("self", "refuge", "fire", "AT", "FB", "PF", "civ", "req")  # short feature names for row names
@@ -87,6 +89,9 @@ def reference_rows() -> list[Row]:
         # the same disasters with no debris on any road: what the best possible clearing (every
         # road open from the start) would score; its gap over uniform bounds what any order can win
         Row(NO_DEBRIS, "uniform", changes={"disaster.debris": False}, kind="reference"),
+        # uniform police that decide on the world's true state instead of their belief: what
+        # knowing every blockade, fire and victim is worth to the same rule (not an order)
+        Row(CLAIRVOYANT, "uniform", changes={"police.knowledge": "truth"}, kind="reference"),
     ]
 
 
@@ -327,7 +332,7 @@ def markdown(summary: dict) -> str:
         )
     lines += [
         "",
-        f"Spread of the fixed rows (uniform, expert and every α; not the two references that are no α): "
+        f"Spread of the fixed rows (uniform, expert and every α; not the other references): "
         f"{summary['spread']:.2f} points, best {summary['best']!r}, worst {summary['worst']!r}.",
     ]
     return "\n".join(lines) + "\n"

@@ -160,6 +160,9 @@ class PoliceSection(_Section):
     policy: Literal["greedy", "epsilon_greedy"] = "greedy"
     epsilon: Prob = 0.1
     gamma: Annotated[float, Field(gt=0)] = 0.05  # PRL learning rate
+    # what the police decide on: their belief (what they saw and were told), or the world's true
+    # state ("truth": the landscape's clairvoyant reference row, what knowing everything is worth)
+    knowledge: Literal["belief", "truth"] = "belief"
 
 
 class RecordingSection(_Section):
@@ -270,7 +273,10 @@ class Scenario(_Section):
     def content_sha256(self) -> str:
         """The scenario's content, hashed: a resumed chain or landscape reuses a run only when
         this matches (a scenario file edited under the same name makes other runs)."""
-        content = json.dumps(self.model_dump(mode="json"), sort_keys=True)
+        data = self.model_dump(mode="json")
+        if data["police"]["knowledge"] == "belief":  # the default, left out: hashes from before the key stay valid
+            del data["police"]["knowledge"]
+        content = json.dumps(data, sort_keys=True)
         return hashlib.sha256(content.encode()).hexdigest()
 
     def with_changes(self, **dotted: Any) -> Scenario:

@@ -10,6 +10,7 @@ import pytest
 
 from rescue_des.errors import OutputError, RescueDesError
 from rescue_des.landscape import (
+    CLAIRVOYANT,
     NO_DEBRIS,
     Row,
     default_family,
@@ -58,20 +59,21 @@ def test_same_seeds_same_table(tmp_path):
     first = run_landscape(scen, rows, seeds, tmp_path / "a", cycles=CYCLES)
     again = run_landscape(scen, rows, seeds, tmp_path / "b", cycles=CYCLES)
     assert first == again
-    assert len(first["rows"]) == 6  # five references + the row
+    assert len(first["rows"]) == 7  # six references + the row
     assert {r["name"] for r in first["rows"]} >= {
         "uniform",
         "expert",
         "police standing still",
         "random order",
         NO_DEBRIS,
+        CLAIRVOYANT,
     }
     uniform = next(r for r in first["rows"] if r["name"] == "uniform")
     assert uniform["diff_vs_uniform"] == 0.0 and len(uniform["scores"]) == 2
     table = json.loads((tmp_path / "a" / "landscape.json").read_text())
     assert table["rows"] == first["rows"] and (tmp_path / "a" / "landscape.png").stat().st_size > 1000
     digests = [json.loads(line)["digest"] for line in (tmp_path / "a" / "runs.jsonl").read_text().splitlines()]
-    assert len(digests) == 12 and len(set(digests)) == 12  # every run its own: rows and seeds differ
+    assert len(digests) == 14 and len(set(digests)) == 14  # every run its own: rows and seeds differ
 
 
 def test_resume_runs_only_what_is_missing_and_a_used_folder_is_kept(tmp_path):
@@ -81,7 +83,7 @@ def test_resume_runs_only_what_is_missing_and_a_used_folder_is_kept(tmp_path):
     done = run_landscape(scen, rows, seeds, tmp_path, cycles=CYCLES)
     log = tmp_path / "runs.jsonl"
     lines = log.read_text().splitlines()
-    log.write_text("\n".join(lines[:6]) + "\n" + lines[6][: len(lines[6]) // 2])  # an interrupted write
+    log.write_text("\n".join(lines[:8]) + "\n" + lines[8][: len(lines[8]) // 2])  # an interrupted write
     seen = []
     again = run_landscape(
         scen, rows, seeds, tmp_path, cycles=CYCLES, resume=True, on_run=lambda r, n, t: seen.append(r)
@@ -106,7 +108,7 @@ def test_resume_runs_anew_what_an_edited_scenario_of_the_same_name_changes(tmp_p
     again = run_landscape(
         edited, rows, seeds, tmp_path, cycles=CYCLES, resume=True, on_run=lambda r, n, t: seen.append(r)
     )
-    assert len(seen) == 10  # all five references on both seeds: none of the old runs is reused
+    assert len(seen) == 12  # all six references on both seeds: none of the old runs is reused
     fresh = run_landscape(edited, rows, seeds, tmp_path / "fresh", cycles=CYCLES)
     assert again["rows"] == fresh["rows"]
 

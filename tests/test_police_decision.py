@@ -15,6 +15,7 @@ import pytest
 from rescue_des.engine import Simulation
 from rescue_des.events import CoefficientUpdate, Decision
 from rescue_des.police.policy import values
+from rescue_des.scenario import Scenario
 from rescue_des.world import AMBULANCE_TEAM
 from tests.test_agents import calm, tiny
 
@@ -131,3 +132,43 @@ def test_reward_handed_to_the_learner_is_the_paths_reward_as_the_engine_counts_i
     for update, (index, _path, reward, parts) in zip(updates, paid, strict=True):
         assert update.police_index == index and update.signals["reward"] == pytest.approx(reward)
         assert {k: update.signals[k] for k in parts} == pytest.approx(parts)
+
+
+def test_clairvoyant_police_decide_on_the_true_state_and_keep_their_belief() -> None:
+    """``[police] knowledge = "truth"``: the candidates and features come from the world, not the
+    belief. The belief says road 5 (beside the police) is blocked, the world says it is open and
+    only the lane is blocked: α = 1 takes path(5) on the belief and the lane on the truth, and
+    the police's own belief is left as it was."""
+    for knowledge, expected in (("belief", NEAR_ROAD), ("truth", LANE_ROAD)):
+        sim, police, road_path = police_with_belief(**{"police.knowledge": knowledge})
+        sim.roads.set_blocks(np.where(np.arange(sim.city.n_roads) == LANE_ROAD, sim.city.road_width, 0.0))
+        sim.roads_changed()
+        police.learner.alpha = np.ones(8)
+        before = police.belief.passable.copy()
+        assert decide(police) == int(road_path[expected]), knowledge
+        assert np.array_equal(police.belief.passable, before) and police.belief.passable[NEAR_ROAD] == 0
+
+
+def test_true_belief_is_the_world_now() -> None:
+    """After 40 cycles of the default city with every responder: the true belief's roads, fires,
+    dead and people needing an ambulance are the world's (the last by the scalar rule agents
+    use when they look), and its requests are the heard belief's."""
+    sim = Simulation(Scenario(), seed=1, cycles=40)
+    sim.run()
+    heard = sim.police[0].belief
+    truth = sim.true_belief(heard)
+    assert np.array_equal(truth.passable, sim.passable_now().astype(float))
+    assert np.array_equal(truth.fieryness, sim.fire_state.fieryness)
+    assert truth.dead == set(np.flatnonzero(~sim.alive).tolist())
+    h = sim.humans
+    by_rule = {
+        p
+        for p in range(h.n)
+        if sim.alive[p]
+        and h.building[p] >= 0
+        and h.carried_by[p] < 0
+        and (h.buried[p] > 0 or sim.waits_for_ambulance(p))
+    }
+    assert set(truth.buried) == by_rule and len(by_rule) > 0
+    assert all(truth.buried[p][0] == h.building[p] for p in by_rule)
+    assert truth.requests is heard.requests and truth.locked is heard.locked

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 from pathlib import Path
 
@@ -9,7 +10,7 @@ import pytest
 from pydantic import ValidationError
 
 from rescue_des.errors import ScenarioError
-from rescue_des.scenario import default_scenario, json_schema, load_scenario
+from rescue_des.scenario import Scenario, default_scenario, json_schema, load_scenario
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -59,6 +60,7 @@ def test_schema_is_json_and_lists_sections():
         ('[fire_brigades]\ntarget = "closest"\n', "key fire_brigades.target"),
         ("[fire_brigades]\nleast_fiery_stage_m = -1\n", "key fire_brigades.least_fiery_stage_m"),
         ('[disaster]\ndebris = "sometimes"\n', "key disaster.debris"),
+        ('[police]\nknowledge = "everything"\n', "key police.knowledge"),
         ("[map\n", "malformed TOML"),
         ('base_dir = "/"\n', "unknown key"),
     ],
@@ -96,3 +98,14 @@ def test_with_changes_revalidates():
 def test_script_values_and_times_are_checked(tmp_path, text, expected):
     with pytest.raises(ScenarioError, match=expected):
         load_scenario(write(tmp_path, text))
+
+
+def test_clairvoyant_police_are_another_content_and_the_default_keeps_its_hash():
+    """``[police] knowledge`` left at "belief" is left out of the content hash (resumed chains
+    and landscapes from before the key still match); "truth" is other content."""
+    scen = Scenario()
+    assert scen.with_changes(**{"police.knowledge": "belief"}).content_sha256() == scen.content_sha256()
+    assert scen.with_changes(**{"police.knowledge": "truth"}).content_sha256() != scen.content_sha256()
+    data = scen.model_dump(mode="json")
+    del data["police"]["knowledge"]
+    assert scen.content_sha256() == hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from rescue_des.agents.base import Agent
+from rescue_des.agents.belief import Belief
 from rescue_des.comms import Item
 from rescue_des.events import CoefficientUpdate, Decision, RoadCleared
 from rescue_des.police import features as feat
@@ -73,19 +74,27 @@ class PoliceForce(Agent):
         return self.partition < 0
 
     # ---- belief about paths -------------------------------------------------------------
-    def path_state(self) -> tuple[np.ndarray, np.ndarray]:
+    def path_state(self, belief: Belief) -> tuple[np.ndarray, np.ndarray]:
         """(known blocked, known open) per path, from the belief's road states."""
         paths = self.sim.prepared.paths
-        p = self.belief.passable
+        p = belief.passable
         blocked = paths.any_over_roads(p == 0)
         unknown = paths.any_over_roads(p < 0)
         return blocked, ~blocked & ~unknown
 
-    def candidates(self) -> tuple[np.ndarray, str]:
-        blocked, known_open = self.path_state()
+    def decision_belief(self) -> Belief:
+        """What the police decides on: its belief, or with ``[police] knowledge = "truth"`` the
+        world's state (``true_belief``; its own belief, its routes and its reports stay as they
+        are, so only the choice knows more)."""
+        if self.sim.scenario.police.knowledge == "truth":
+            return self.sim.true_belief(self.belief)
+        return self.belief
+
+    def candidates(self, belief: Belief) -> tuple[np.ndarray, str]:
+        blocked, known_open = self.path_state(belief)
         if self.free:
             requested = np.unique(
-                [self.sim.prepared.paths.road_path[r] for r, who in self.belief.requests.items() if who]
+                [self.sim.prepared.paths.road_path[r] for r, who in belief.requests.items() if who]
             ).astype(np.int64)
             requested = requested[blocked[requested]] if len(requested) else requested
             if len(requested):
@@ -102,12 +111,13 @@ class PoliceForce(Agent):
     def decide(self) -> Generator[Any, Any, int | None]:
         """The path to clear next (None: no candidate); ``path = yield from police.decide()``."""
         sim = self.sim
-        cand, reason = self.candidates()
+        belief = self.decision_belief()
+        cand, reason = self.candidates(belief)
         if len(cand) == 0:
             return None
-        counts = sim.path_counts(self.belief)
+        counts = sim.path_counts(belief)
         xy = sim.humans.xy_of(self.h, sim.now)
-        c = feat.features(cand, xy, self.belief, sim.path_geometry, counts, sim.city.building_xy)
+        c = feat.features(cand, xy, belief, sim.path_geometry, counts, sim.city.building_xy)
         alpha = self.learner.alpha.copy()
         v = values(c, alpha)
         if self.chooser is None:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from rescue_des.agents.belief import Belief
 from rescue_des.hazards import fire
 from rescue_des.world import CIVILIAN
 
@@ -124,6 +125,34 @@ class AgentWorldAPI:
             and not self.refuge_mask[h.building[human]]
             and self.hurt(human)
         )
+
+    def needs_ambulance(self) -> np.ndarray:
+        """Per human, whether an agent looking at it would report it to the ambulances: alive in
+        a building, not carried, and buried or (``waits_for_ambulance``) hurt and waiting."""
+        h, d = self.humans, self.damage
+        inside = h.building >= 0
+        in_refuge = np.zeros(h.n, bool)
+        in_refuge[inside] = self.refuge_mask[h.building[inside]]
+        hurt = (d.collapse > 0) | (d.bury > 0) | (d.fire > 0)
+        waits = (h.kind == CIVILIAN) & (h.buried <= 0) & ~in_refuge & hurt
+        return self.alive & inside & (h.carried_by < 0) & ((h.buried > 0) | waits)
+
+    def true_belief(self, heard) -> Belief:
+        """The world's state now as a belief: every road's passability, every building's
+        fieryness, everyone who needs an ambulance and everyone dead, all seen now; the locked
+        agents, requests and rescues are ``heard``'s (they are what agents said, not a state of
+        the world). What clairvoyant police decide on (``[police] knowledge = "truth"``)."""
+        t, h = self.now, self.humans
+        b = Belief(self.city.n_roads, self.city.n_buildings)
+        b.passable[:] = self.passable_now()
+        b.road_seen[:] = t
+        b.fieryness[:] = self.fire_state.fieryness
+        b.fire_seen[:] = t
+        for person in np.flatnonzero(self.needs_ambulance()).tolist():
+            b.buried[person] = (int(h.building[person]), float(h.buried[person]), t)
+        b.dead = set(np.flatnonzero(~self.alive).tolist())
+        b.locked, b.requests, b.rescuing = heard.locked, heard.requests, heard.rescuing
+        return b
 
     def unbury(self, human: int, amount: float) -> None:
         self.humans.buried[human] = max(0.0, float(self.humans.buried[human]) - amount)
