@@ -148,6 +148,7 @@ def test_counts_are_bounded(cli, args, needles):
         ("[perception]\nfar_fire_m_per_cycle = -1\n", "perception.far_fire_m_per_cycle"),
         ("[police]\nclear_rate = 0\n", "police.clear_rate"),
         ('[police]\nclear_rate = "fast"\n', "police.clear_rate"),
+        ('[police]\nknowledge = "everything"\n', "police.knowledge"),
     ],
 )
 def test_scenario_counts_are_bounded(cli, tmp_path, toml, key):
