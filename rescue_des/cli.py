@@ -539,9 +539,11 @@ def scenario_check_cmd(file: Annotated[Path, typer.Argument(metavar="FILE", help
     """Validate a scenario file and the map it names."""
     from rescue_des.city.load import load_city
     from rescue_des.scenario import load_scenario
+    from rescue_des.scripts import check_script
 
     scenario = load_scenario(file)
     city = load_city(scenario)
+    check_script(scenario, city)  # what a run checks before it starts
     print(f"{file}: ok ({scenario.map.format} map, {city.n_buildings} buildings, {city.n_roads} roads)")
 
 

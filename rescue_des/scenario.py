@@ -14,7 +14,7 @@ import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from rescue_des.errors import ScenarioError, read_input
 
@@ -24,6 +24,12 @@ DEFAULT_NAME = "virtual_city"
 #: recordings' int64 nanosecond times (cycles × cycle_seconds) or take days, so they are errors
 MAX_CYCLES = 100_000
 MAX_CYCLE_SECONDS = 3600.0
+#: agents act one second after each cycle's physics (``AgentWorldAPI.until_next_cycle``), so a
+#: cycle must be longer than that second; below two seconds the run would also overshoot its end
+MIN_CYCLE_SECONDS = 2.0
+#: expected new fires per cycle: RCRS's ignition models ask for a few; past this a run is a firestorm
+#: in its first cycle (and numpy's Poisson draw fails near 1e19)
+MAX_IGNITION_RATE = 1000.0
 MAX_SEED = 2**63 - 1
 MAX_AGENTS = 5_000
 MAX_CIVILIANS = 50_000
@@ -35,7 +41,8 @@ Prob = Annotated[float, Field(ge=0.0, le=1.0)]
 
 
 class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # every number finite: an inf or NaN rate, width or centre is a mistake, never a setting
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class GenerateSection(_Section):
@@ -55,6 +62,10 @@ class MapSection(_Section):
     def _path_needed(self) -> MapSection:
         if self.format != "generated" and not self.path:
             raise ValueError(f"map.path is required for format {self.format!r}")
+        if self.format == "generated" and self.path:  # the default format would silently ignore the map
+            raise ValueError(
+                f"map.path {self.path!r} is given but map.format is 'generated'; set format to 'legacy' or 'gml'"
+            )
         return self
 
 
@@ -86,13 +97,13 @@ class PopulationSection(_Section):
 class RunSection(_Section):
     seed: Seed = 1
     cycles: Annotated[int, Field(ge=1, le=MAX_CYCLES)] = 300
-    cycle_seconds: Annotated[float, Field(gt=0, le=MAX_CYCLE_SECONDS)] = 60.0
+    cycle_seconds: Annotated[float, Field(ge=MIN_CYCLE_SECONDS, le=MAX_CYCLE_SECONDS)] = 60.0
     agents_start_cycle: Annotated[int, Field(ge=0, le=MAX_CYCLES)] = 3  # RCRS kernel.agents.ignoreuntil
 
 
 class DisasterSection(_Section):
     intensity: Annotated[float, Field(ge=0.0, le=3.0)] = 1.0  # 0 = no earthquake
-    random_ignition_rate: Annotated[float, Field(ge=0.0)] = 0.0  # expected new fires per cycle
+    random_ignition_rate: Annotated[float, Field(ge=0.0, le=MAX_IGNITION_RATE)] = 0.0  # expected new fires per cycle
     passage_width: Annotated[float, Field(gt=0.0)] = (
         3.0  # metres a vehicle needs to pass (a road with no block always passes)
     )
@@ -224,7 +235,8 @@ SETTABLE_KEYS = {
 
 
 class Scenario(_Section):
-    name: str = DEFAULT_NAME
+    # names recordings (recordings/NAME-SEED-POLICE.rrd): one file name, no folders
+    name: Annotated[str, Field(min_length=1, max_length=200)] = DEFAULT_NAME
     description: str = ""
     map: MapSection = MapSection()
     population: PopulationSection = PopulationSection()
@@ -241,6 +253,13 @@ class Scenario(_Section):
     base_dir: str = Field(default=".", exclude=True)
     # the file itself, so that errors about its map name it and the key (not part of the schema)
     source: str = Field(default="", exclude=True)
+
+    @field_validator("name")
+    @classmethod
+    def _one_file_name(cls, name: str) -> str:
+        if name in (".", "..") or any(c in name for c in "/\\") or any(ord(c) < 32 for c in name):
+            raise ValueError("expected a file name (recordings are named by it): no folders, no control characters")
+        return name
 
     @model_validator(mode="after")
     def _script_fits(self) -> Scenario:

@@ -80,7 +80,7 @@ def check_script(scenario: Scenario, city) -> None:
     """Every building and road a script names must exist on the map (checked before the run)."""
     from rescue_des.errors import ScenarioError
 
-    source = f"{scenario.base_dir}/{scenario.name}" if scenario.base_dir != "." else scenario.name
+    source = scenario.source or scenario.name
     for k, entry in enumerate(scenario.script):
         for key, values, n in (("buildings", entry.buildings, city.n_buildings), ("roads", entry.roads, city.n_roads)):
             bad = [v for v in values if v >= n]

@@ -149,11 +149,37 @@ def test_counts_are_bounded(cli, args, needles):
         ("[police]\nclear_rate = 0\n", "police.clear_rate"),
         ('[police]\nclear_rate = "fast"\n', "police.clear_rate"),
         ('[police]\nknowledge = "everything"\n', "police.knowledge"),
+        # found by a review: each of these crashed a run, hung it, or ran something else
+        ("[disaster]\nrandom_ignition_rate = inf\n", "disaster.random_ignition_rate"),
+        ("[disaster]\nrandom_ignition_rate = 1e30\n", "disaster.random_ignition_rate"),
+        ("[run]\ncycle_seconds = 0.1\n", "run.cycle_seconds"),
+        ("[police]\nclear_rate = inf\n", "police.clear_rate"),
+        ("[disaster]\npassage_width = nan\n", "disaster.passage_width"),
+        ('[[script]]\naction = "aftershock"\ncycle = 3\nintensity = 1\ncenter = [nan, 0]\n', "script[0].center"),
+        ('[[script]]\naction = "set"\ncycle = 3\nkey = "disaster.random_ignition_rate"\nvalue = 1e30\n', "script"),
+        ('name = "../../escape"\n', "key name"),
+        ('name = "a/b"\n', "key name"),
+        ('[map]\npath = "../kobe-legacy"\n', "map.format"),
     ],
 )
 def test_scenario_counts_are_bounded(cli, tmp_path, toml, key):
     (tmp_path / "s.toml").write_text(toml)
     assert_one_line_error(cli("scenario", "check", "s.toml"), "s.toml", key)
+
+
+def test_scenario_check_refuses_what_run_refuses(cli, tmp_path):
+    """A script naming a building the map lacks: ``check`` said ok and ``run`` refused it."""
+    (tmp_path / "s.toml").write_text('[[script]]\naction = "ignite"\ncycle = 2\nbuildings = [999999]\n')
+    for args in (["scenario", "check", "s.toml"], ["run", "s.toml", "--cycles", "3", "--no-record"]):
+        assert_one_line_error(cli(*args), "s.toml", "script[0].buildings", "999999")
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full (a device that is always full)")
+@pytest.mark.parametrize("suffix", ["mcap", "rrd"])
+def test_a_full_disk_while_recording_is_one_line(cli, tmp_path, suffix):
+    (tmp_path / f"full.{suffix}").symlink_to("/dev/full")
+    option = "--mcap" if suffix == "mcap" else "--rerun"
+    assert_one_line_error(cli("run", "--cycles", "5", option, f"full.{suffix}"), f"full.{suffix}", "cannot write")
 
 
 # ---- 6. chains: other settings, stale files, --force -------------------------------------------

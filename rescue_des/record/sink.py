@@ -19,14 +19,17 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 import uuid
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 import rescue_des
 from rescue_des.city.prepared import PreparedCity
+from rescue_des.errors import RecordingError
 from rescue_des.events import Event
 
 #: short labels per human kind (world.KIND_NAMES order), e.g. "PF 3"
@@ -79,25 +82,63 @@ def recording_id(meta: dict) -> str:
 
 
 class MultiSink:
-    """Several sinks as one; ``close`` reaches every sink even when one of them fails."""
+    """Several sinks as one; ``close`` reaches every sink even when one of them fails.
+
+    A sink that cannot write its file (a full disk, a vanished folder) raises
+    ``RecordingError`` naming the file, one line for the user, and is then only closed quietly:
+    what it wrote stays on disk without its end marker, so ``analyze`` reads it as partial."""
 
     def __init__(self, sinks: Iterable[RecordingSink]) -> None:
         self.sinks = list(sinks)
+        self._failed: set[int] = set()
 
     def start(self, meta: dict, prepared: PreparedCity, human_kind: np.ndarray, police_humans: np.ndarray) -> None:
-        for sink in self.sinks:
-            sink.start(meta, prepared, human_kind, police_humans)
+        for k, sink in enumerate(self.sinks):
+            with self._writing(k):
+                sink.start(meta, prepared, human_kind, police_humans)
 
     def __call__(self, event: Event) -> None:
-        for sink in self.sinks:
-            sink(event)
+        for k, sink in enumerate(self.sinks):
+            with self._writing(k):
+                sink(event)
 
     def close(self, complete: bool) -> None:
         errors = []
-        for sink in self.sinks:
+        for k, sink in enumerate(self.sinks):
             try:
-                sink.close(complete)
+                with self._writing(k):
+                    sink.close(complete and k not in self._failed)
             except Exception as exc:
-                errors.append(exc)
+                if k not in self._failed or not isinstance(exc, RecordingError):
+                    errors.append(exc)
         if errors:
             raise errors[0]
+
+    @contextmanager
+    def _writing(self, k: int) -> Iterator[None]:
+        """Turn the k-th sink's failure to write its file into a ``RecordingError``."""
+        try:
+            yield
+        except OSError as exc:
+            self._failed.add(k)
+            raise RecordingError(f"cannot write ({exc.strerror or exc})", path=_path_of(self.sinks[k])) from None
+        except RuntimeError as exc:  # the Rerun SDK reports its file's write errors as RuntimeError
+            reason = write_failure(exc)
+            if reason is None:
+                raise
+            self._failed.add(k)
+            raise RecordingError(f"cannot write ({reason})", path=_path_of(self.sinks[k])) from None
+
+
+def write_failure(exc: BaseException) -> str | None:
+    """The operating system's reason when ``exc`` is the Rerun SDK failing to write a file, else None."""
+    text = str(exc)
+    if "Failed to write" not in text and "os error" not in text:
+        return None
+    found = re.search(r"write: (.*?) \(os error \d+\)", text)
+    return found.group(1).strip() if found else " ".join(text.split())
+
+
+def _path_of(sink: Any) -> str | None:
+    path = getattr(sink, "path", None)
+    return None if path is None else str(path)
