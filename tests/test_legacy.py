@@ -120,6 +120,53 @@ def test_gisini_non_integer(written):
     assert "expects an integer" in _error(written)
 
 
+def _old_layout(new_text: str) -> str:
+    """The same objects in the older gisini layout (sections, KindNum counts, Kind<i>=0,0,id,…)."""
+    by_kind: dict[str, list[str]] = {}
+    for line in new_text.splitlines():
+        if "=" in line and not line.startswith("#"):
+            kind, _, ident = line.partition("=")
+            by_kind.setdefault(kind.strip(), []).append(ident.strip())
+    out = ["[MotionLessObject]"]
+    for kind, idents in by_kind.items():
+        out.append(f"{kind}Num={len(idents)}")
+        out += [f"{kind}{i}=0,0,{ident},0,0,0,0" for i, ident in enumerate(idents)]
+    return "\n".join(out) + "\n"
+
+
+def test_gisini_older_layout_gives_the_same_population(written):
+    before = load_legacy(written).population
+    gis = written / "gisini.txt"
+    gis.write_text(_old_layout(gis.read_text()))
+    after = load_legacy(written).population
+    for kind in ("civilians", "fire_brigades", "police_forces", "ambulance_teams", "fire_points"):
+        assert np.array_equal(getattr(before, kind), getattr(after, kind)), kind
+    assert len(before.civilians) and len(before.fire_brigades)
+
+
+def test_gisini_older_layout_counts_must_add_up(written):
+    gis = written / "gisini.txt"
+    text = _old_layout(gis.read_text())
+    gis.write_text(text.replace("CivilianNum=", "CivilianNum=9"))
+    assert "CivilianNum=9" in _error(written) and "lists" in _error(written)
+
+
+@pytest.mark.parametrize(
+    ("damage", "needle"),
+    [
+        (lambda t: t.replace("FireBrigade=", "FireBrigde="), "unknown key 'FireBrigde'"),
+        (lambda t: t + "\x00\x01garbage\n", "expected Kind=id"),
+        (lambda t: "", "lists no object"),
+        (lambda t: "# only a comment\n", "lists no object"),
+    ],
+)
+def test_gisini_typos_and_garbage_are_errors_not_missing_agents(written, damage, needle):
+    gis = written / "gisini.txt"
+    gis.write_text(damage(gis.read_text()), encoding="latin-1")
+    msg = _error(written)
+    assert "gisini.txt" in msg and needle in msg
+
+
 def test_road_refers_to_missing_node(written):
     data = bytearray((written / "road.bin").read_bytes())
     data[24:28] = np.int32(999_999).tobytes()  # head of the first road

@@ -145,20 +145,56 @@ def read_buildings(path: Path) -> dict[str, object]:
     }
 
 
+_INDEXED = re.compile(r"([A-Za-z]+?)(\d+)")
+_INT = re.compile(r"-?\d+")
+
+
 def read_gisini(path: Path) -> list[tuple[int, str, int]]:
-    """(line number, kind, id) for every ``Kind=id`` line of a known kind."""
+    """(line number, kind, id) for every object of ``gisini.txt``, in the file's order.
+
+    Two layouts are read. The 2006 maps' ``Kind=id``; and the older one that RCRS's scenario
+    maker still writes with ``--oldgis``: sections ``[MotionLessObject]``, ``[MovingObject]``,
+    ``[Fires]``, counts ``KindNum=N`` and objects ``Kind<i>=0,0,id,…`` (the third field is the
+    building, or a moving object's position). A key of neither layout is an error: a typo such
+    as ``FireBrigde=`` must not silently leave the map without its brigades."""
     text = read_input(path, MapFormatError).decode("latin-1")
-    out = []
+    out: list[tuple[int, str, int]] = []
+    declared: dict[str, tuple[int, int]] = {}  # kind -> (line, count) of its KindNum line
+    expected = ", ".join(sorted(GISINI_KINDS))
     for lineno, line in enumerate(text.splitlines(), start=1):
         line = line.strip()
-        if not line or line.startswith("#") or "=" not in line:
+        if not line or line.startswith("#") or (line.startswith("[") and line.endswith("]")):
             continue
-        kind, _, value = (s.strip() for s in line.partition("="))
-        if kind not in GISINI_KINDS:
+        if "=" not in line:
+            raise MapFormatError(f"line {lineno}: expected Kind=id, got {line[:40]!r}", path=path)
+        key, _, value = (part.strip() for part in line.partition("="))
+        if key in GISINI_KINDS:
+            if not _INT.fullmatch(value):
+                raise MapFormatError(f"line {lineno}: {key}= expects an integer id, got {value!r}", path=path)
+            out.append((lineno, key, int(value)))
             continue
-        if not re.fullmatch(r"-?\d+", value):
-            raise MapFormatError(f"line {lineno}: {kind}= expects an integer id, got {value!r}", path=path)
-        out.append((lineno, kind, int(value)))
+        if key.endswith("Num") and key[:-3] in GISINI_KINDS:
+            if not _INT.fullmatch(value) or int(value) < 0:
+                raise MapFormatError(f"line {lineno}: {key}= expects a count, got {value!r}", path=path)
+            declared[key[:-3]] = (lineno, int(value))
+            continue
+        indexed = _INDEXED.fullmatch(key)
+        if indexed and indexed.group(1) in GISINI_KINDS:
+            fields = [f.strip() for f in value.split(",")]
+            if len(fields) < 3 or not all(_INT.fullmatch(f) for f in fields):
+                raise MapFormatError(
+                    f"line {lineno}: {key}= expects comma-separated integers with the id third, got {value!r}",
+                    path=path,
+                )
+            out.append((lineno, indexed.group(1), int(fields[2])))
+            continue
+        raise MapFormatError(f"line {lineno}: unknown key {key!r}; expected one of {expected}", path=path)
+    for kind, (lineno, count) in declared.items():
+        found = sum(1 for _, k, _ in out if k == kind)
+        if found != count:
+            raise MapFormatError(f"line {lineno}: {kind}Num={count}, but the file lists {found} {kind}", path=path)
+    if not out:
+        raise MapFormatError(f"lists no object; expected lines such as FireBrigade=id ({expected})", path=path)
     return out
 
 
@@ -219,6 +255,7 @@ def load_legacy(folder: str | Path) -> City:
         entrance[k] = node_of(ents[0], f"building {bid} entrance", folder / "building.bin")
     material = np.clip(b["code"], 0, 2)
 
+    road_index = {int(i): k for k, i in enumerate(roads["id"])}
     groups: dict[str, list[int]] = {k: [] for k in GISINI_KINDS}
     gis_path = folder / "gisini.txt"
     for lineno, kind, ident in read_gisini(gis_path):
@@ -227,9 +264,11 @@ def load_legacy(folder: str | Path) -> City:
                 groups[kind].append(node_index[ident])
             elif ident in building_index:  # some legacy maps start agents inside buildings
                 groups[kind].append(int(entrance[building_index[ident]]))
+            elif ident in road_index:  # or on a road (the older layout's position): at its head
+                groups[kind].append(int(head[road_index[ident]]))
             else:
                 raise MapFormatError(
-                    f"line {lineno}: {kind}={ident} is not a node or building of the map", path=gis_path
+                    f"line {lineno}: {kind}={ident} is not a node, road or building of the map", path=gis_path
                 )
         else:
             if ident not in building_index:
