@@ -319,6 +319,15 @@ def test_bad_coordinate(tmp_path: Path) -> None:
     assert "map.gml" in msg and "node 7" in msg and "10,abc" in msg
 
 
+@pytest.mark.parametrize("xy", ["1e308,43.160", "10,-1e160", "1e8,0"])
+def test_a_coordinate_beyond_any_city_is_an_error(tmp_path: Path, xy: str) -> None:
+    """Huge but finite coordinates overflowed the areas (a segfault in numpy) or the partition."""
+    nodes = dict(TINY_NODES)
+    nodes["7"] = xy
+    msg = load_error(write_map(tmp_path / "m", make_gml(nodes, TINY_AREAS)))
+    assert "map.gml" in msg and "node 7" in msg and "out of range" in msg
+
+
 def test_unknown_scenario_location(tmp_path: Path) -> None:
     scen = scenario_with(
         '<scenario:civilian scenario:location="50"/>', '<scenario:civilian scenario:location="12345"/>'

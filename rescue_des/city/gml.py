@@ -79,6 +79,8 @@ from rescue_des.city.model import City, Population
 from rescue_des.errors import MapFormatError, read_input
 
 RCR = "urn:roborescue:map:gml"
+#: no city is wider than this (metres): beyond, areas and distances lose all precision or overflow
+MAX_COORDINATE_M = 1e7
 GML = "http://www.opengis.net/gml"
 XLINK = "http://www.w3.org/1999/xlink"
 SCENARIO = "urn:roborescue:map:scenario"
@@ -270,6 +272,10 @@ def _read_nodes(doc: _Doc) -> dict[str, tuple[float, float]]:
                 xy = []
             if len(xy) not in (2, 3) or not all(math.isfinite(v) for v in xy):
                 raise doc.error(node, f'node {ident}: coordinates {text!r} are not two numbers "x,y" (metres)')
+            if any(abs(v) > MAX_COORDINATE_M for v in xy[:2]):
+                raise doc.error(
+                    node, f"node {ident}: coordinate out of range (|x|, |y| ≤ {MAX_COORDINATE_M:.0e} m), got {text!r}"
+                )
             nodes[ident] = (xy[0], xy[1])
     return nodes
 
