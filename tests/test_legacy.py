@@ -167,6 +167,47 @@ def test_gisini_typos_and_garbage_are_errors_not_missing_agents(written, damage,
     assert "gisini.txt" in msg and needle in msg
 
 
+def _building_starts(ints: np.ndarray) -> list[int]:
+    """Int index of each building record's id in building.bin (after its size word)."""
+    starts, at = [], 4  # 3 header ints and the count
+    for _ in range(int(ints[3])):
+        starts.append(at + 1)
+        n_ent = int(ints[at + 9])
+        n_apex = int(ints[at + 10 + n_ent + 4])
+        at += 10 + n_ent + 5 + 2 * n_apex
+    return starts
+
+
+def _edit_ints(path, edit) -> None:
+    ints = np.frombuffer(path.read_bytes(), "<i4").copy()
+    edit(ints)
+    path.write_bytes(ints.tobytes())
+
+
+@pytest.mark.parametrize("width", [0, -5000])
+def test_a_road_without_width_is_an_error(written, width):
+    _edit_ints(written / "road.bin", lambda ints: ints.__setitem__(14, width))  # the first road's width
+    msg = _error(written)
+    assert "road.bin" in msg and "byte offset 56" in msg and f"width {width} mm" in msg
+
+
+def test_a_building_without_apexes_and_a_twice_given_id_are_errors(written):
+    path = written / "building.bin"
+    original = path.read_bytes()
+    ints = np.frombuffer(original, "<i4")
+    first, second = _building_starts(ints)[:2]
+    _edit_ints(path, lambda a: a.__setitem__(second, a[first]))
+    assert "building.bin" in _error(written) and f"building id {ints[first]} is given twice" in _error(written)
+    path.write_bytes(original)
+    n_ent = int(ints[first + 8])
+    apex_at = first + 8 + 1 + n_ent + 4  # after the entrances, three ints and the code
+    kept = np.concatenate([ints[: apex_at + 1], ints[apex_at + 1 + 2 * int(ints[apex_at]) :]]).astype("<i4")
+    kept[apex_at] = 0
+    path.write_bytes(kept.tobytes())
+    msg = _error(written)
+    assert "building.bin" in msg and f"byte offset {4 * apex_at}" in msg and "0 apexes" in msg
+
+
 def test_road_refers_to_missing_node(written):
     data = bytearray((written / "road.bin").read_bytes())
     data[24:28] = np.int32(999_999).tobytes()  # head of the first road

@@ -98,6 +98,7 @@ def read_nodes(path: Path) -> tuple[np.ndarray, np.ndarray]:
         r.take(n_edges, "node edges")
         r.take(6 * n_edges + 1, "node trailer")
     r.done()
+    _unique(ids, "node", path)
     return ids, xy
 
 
@@ -110,8 +111,21 @@ def read_roads(path: Path) -> dict[str, np.ndarray]:
         rec = r.take(16, "road")
         out["id"][k], out["head"][k], out["tail"][k], out["length"][k] = rec[:4]
         out["width"][k] = rec[9]
+        if rec[9] <= 0:  # a road of no width passes nothing: a broken record, not a map
+            raise MapFormatError(
+                f"byte offset {4 * (r.pos - 16 + 9)}: road {out['id'][k]} has width {rec[9]} mm, expected > 0",
+                path=path,
+            )
     r.done()
+    _unique(out["id"], "road", path)
     return out
+
+
+def _unique(ids: np.ndarray, what: str, path: Path) -> None:
+    """Ids name objects in gisini.txt and in other files: two records of one id are an error."""
+    values, counts = np.unique(ids, return_counts=True)
+    if (counts > 1).any():
+        raise MapFormatError(f"{what} id {int(values[counts > 1][0])} is given twice", path=path)
 
 
 def read_buildings(path: Path) -> dict[str, object]:
@@ -133,8 +147,13 @@ def read_buildings(path: Path) -> dict[str, object]:
         r.take(3, "building")
         code[k] = r.one("building code")
         n_apex = r.one("apex count")
+        if n_apex < 3:
+            raise MapFormatError(
+                f"byte offset {4 * (r.pos - 1)}: building {ids[k]} has {n_apex} apexes, a footprint needs 3", path=path
+            )
         footprints.append(r.take(2 * n_apex, "apexes").reshape(-1, 2).astype(np.float64) * MM)
     r.done()
+    _unique(ids, "building", path)
     return {
         "id": ids,
         "xy": xy,
