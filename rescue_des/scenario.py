@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -268,8 +269,9 @@ class Scenario(_Section):
         for k, entry in enumerate(self.script):
             at = entry.at if entry.at is not None else entry.cycle * self.run.cycle_seconds
             if at > end:
+                when = "at" if entry.at is not None else "cycle"
                 raise ValueError(
-                    f"script[{k}] happens at {at:g} s, after the run ends ({self.run.cycles} cycles, {end:g} s)"
+                    f"script[{k}].{when}: happens at {at:g} s, after the run ends ({self.run.cycles} cycles, {end:g} s)"
                 )
             if entry.action == "set":
                 *sections, field = entry.key.split(".")
@@ -280,7 +282,7 @@ class Scenario(_Section):
                     type(node).model_validate({**node.model_dump(), field: entry.value})
                 except ValidationError as exc:
                     err = exc.errors()[0]
-                    raise ValueError(f"script[{k}].value {entry.value!r} for {entry.key}: {err['msg']}") from None
+                    raise ValueError(f"script[{k}].value: {entry.value!r} for {entry.key}: {err['msg']}") from None
         return self
 
     def map_path(self) -> Path | None:
@@ -327,6 +329,9 @@ def _one_line(exc: ValidationError) -> str:
     err = exc.errors()[0]
     loc = _format_location(tuple(p for p in err["loc"] if not str(p).startswith("function-after")))
     msg = err["msg"]
+    named = re.fullmatch(r"Value error, (script\[\d+\]\.\w+): (.*)", msg, re.DOTALL)
+    if loc == "(top level)" and named:  # a whole-scenario check that names its own key
+        return f"key {named.group(1)}: {named.group(2)}"
     if err["type"] == "extra_forbidden":
         msg = "unknown key"
     elif "input" in err and err["type"] != "missing" and not isinstance(err["input"], dict | list):

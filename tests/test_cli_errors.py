@@ -156,10 +156,15 @@ def test_counts_are_bounded(cli, args, needles):
         ("[police]\nclear_rate = inf\n", "police.clear_rate"),
         ("[disaster]\npassage_width = nan\n", "disaster.passage_width"),
         ('[[script]]\naction = "aftershock"\ncycle = 3\nintensity = 1\ncenter = [nan, 0]\n', "script[0].center"),
-        ('[[script]]\naction = "set"\ncycle = 3\nkey = "disaster.random_ignition_rate"\nvalue = 1e30\n', "script"),
+        (
+            '[[script]]\naction = "set"\ncycle = 3\nkey = "disaster.random_ignition_rate"\nvalue = 1e30\n',
+            "key script[0].value",
+        ),
+        ('[run]\ncycles = 10\n[[script]]\naction = "ignite"\ncycle = 20\nbuildings = [1]\n', "key script[0].cycle"),
         ('name = "../../escape"\n', "key name"),
         ('name = "a/b"\n', "key name"),
         ('[map]\npath = "../kobe-legacy"\n', "map.format"),
+        ("[map.generate]\nbuildings = 50\n[population]\nrefuges = 100\n", "population.refuges"),
     ],
 )
 def test_scenario_counts_are_bounded(cli, tmp_path, toml, key):

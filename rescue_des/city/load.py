@@ -57,7 +57,9 @@ def load_city(scenario: Scenario) -> City:
             fire_points=pop.fire_points,
             population_seed=pop.seed,
         )
-        return generate_city(params, seed=scenario.map.generate.seed, name=scenario.name)
+        city = generate_city(params, seed=scenario.map.generate.seed, name=scenario.name)
+        _check_generated_population(scenario, city)
+        return city
     city = load_map_dir(map_folder(scenario), scenario.map.format)
     if not scenario.map.use_map_blockades:
         city = replace(city, initial_block_width=None)
@@ -67,6 +69,22 @@ def load_city(scenario: Scenario) -> City:
 
         city = place_population(city, scenario.population.seed)
     return city
+
+
+def _check_generated_population(scenario: Scenario, city: City) -> None:
+    """A generated city too small for what the scenario asks says so (it used to hand out fewer)."""
+    pop, got = scenario.population, city.population
+    for key, asked, placed in (
+        ("refuges", pop.refuges, len(city.refuges)),
+        ("civilians", pop.civilians, len(got.civilians)),
+        ("fire_points", pop.fire_points, len(got.fire_points)),
+    ):
+        if placed < asked:
+            raise ScenarioError(
+                f"key population.{key}: {asked} asked, but the generated city of {city.n_buildings} buildings "
+                f"has room for {placed} (refuges and centres take buildings of their own; give more map.generate.buildings)",
+                path=scenario.source or scenario.name,
+            )
 
 
 def map_folder(scenario: Scenario) -> Path:
