@@ -5,6 +5,8 @@ The CLI turns any ``RescueDesError`` into one line on stderr and exit code 2, ne
 
 from __future__ import annotations
 
+import os
+import stat
 from pathlib import Path
 
 
@@ -45,14 +47,44 @@ class Interrupted(Exception):
     script can tell an aborted run from a finished one (the CLI prints it and exits 130)."""
 
 
-def read_input(path: str | Path, error: type[RescueDesError]) -> bytes:
-    """The bytes of an input file, or ``error`` with one line: not found, a folder, unreadable."""
+def read_input(path: str | Path, error: type[RescueDesError], *, max_bytes: int | None = None) -> bytes:
+    """The bytes of an input file, or ``error`` with one line: not found, a folder, unreadable.
+
+    With ``max_bytes``, also refuse, before reading it whole, what is not a regular file (a device
+    such as /dev/zero or a pipe has no size and may never end) and a file larger than that.
+    """
     path = Path(path)
     try:
-        return path.read_bytes()
+        return path.read_bytes() if max_bytes is None else _read_bounded(path, error, max_bytes)
     except FileNotFoundError:
         raise error("file not found", path=path) from None
     except IsADirectoryError:
         raise error("is a folder, expected a file", path=path) from None
     except OSError as exc:
         raise error(f"cannot read file: {exc.strerror}", path=path) from None
+
+
+def _size(n: int) -> str:
+    return f"{n / 2**20:g} MiB" if n >= 2**20 else f"{n} bytes"
+
+
+def _read_bounded(path: Path, error: type[RescueDesError], max_bytes: int) -> bytes:
+    # O_NONBLOCK: opening a pipe with no writer must not hang before fstat can refuse it
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    try:
+        info = os.fstat(fd)
+        if stat.S_ISDIR(info.st_mode):
+            raise IsADirectoryError
+        if not stat.S_ISREG(info.st_mode):
+            kind = "a device" if stat.S_ISCHR(info.st_mode) or stat.S_ISBLK(info.st_mode) else "a pipe or socket"
+            raise error(f"is {kind}, not a regular file; expected a file of at most {_size(max_bytes)}", path=path)
+        size, data = info.st_size, b""
+        if size <= max_bytes:
+            with os.fdopen(fd, "rb", closefd=False) as f:
+                data = f.read(max_bytes + 1)  # one byte more: a file that grew since fstat is refused too
+            size = max(size, len(data))
+    finally:
+        os.close(fd)
+    if size > max_bytes:
+        raise error(f"is {_size(size)}, larger than the {_size(max_bytes)} this input may be", path=path)
+    return data
