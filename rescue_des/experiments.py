@@ -10,7 +10,6 @@ results: serially, in a ``ProcessPoolExecutor`` (``jobs``), or on a Dask cluster
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,11 +17,16 @@ from pathlib import Path
 import numpy as np
 
 from rescue_des.atomic import write_json_atomic
-from rescue_des.errors import Interrupted, OutputError
+from rescue_des.errors import Interrupted, OutputError, UsageError
+from rescue_des.json_input import is_finite, loads, shown
+from rescue_des.police.features import N_FEATURES
 from rescue_des.scenario import Scenario
 from rescue_des.seeding import chain_seed
 
 LEARNING = ("belbic", "prl")
+MAX_FIGURE = 1e12  # a run's score or count read back from a file: far beyond any run's, far below overflow
+# what resuming a chain reads of each of its rows (the table, the plots, the next run's store)
+ROW_COUNTS = ("civilians_alive", "burnt_buildings", "decisions", "coefficient_updates")
 
 
 @dataclass(frozen=True)
@@ -106,13 +110,61 @@ def _chain_files(out: Path) -> list[Path]:
     return files + sorted(out.glob("recordings/run-*.rrd")) + sorted(out.glob("recordings/run-*.mcap"))
 
 
+def is_figure(value, whole: bool = False) -> bool:
+    """A number (not a bool) from -MAX_FIGURE to MAX_FIGURE; with ``whole``, an integer from 0."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return False
+    if isinstance(value, float) and (whole or not is_finite(value)):
+        return False
+    return (0 if whole else -MAX_FIGURE) <= value <= MAX_FIGURE  # exact for ints of any size
+
+
+_AGAIN = "; mend that key, or use --force to replace the chain"
+
+
 def _read_results(path: Path) -> dict:
+    """A chain's results, checked as far as resuming reads them: one line naming the key otherwise."""
     try:
-        done = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        done = loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:  # ValueError: not UTF-8, not JSON, nested too deeply
         raise OutputError(f"cannot read this chain's results ({exc}); use --force to replace it", path=path) from None
     if not isinstance(done, dict) or not isinstance(done.get("rows"), list):
         raise OutputError("not a chain's results (no 'rows'); use --force to replace it", path=path)
+    if "settings" in done and not isinstance(done["settings"], dict):
+        raise OutputError(
+            f"key 'settings': expected an object of the chain's settings, got {shown(done['settings'])}{_AGAIN}",
+            path=path,
+        )
+    expected = "a run's row with 'run', 'seed', 'score', " + ", ".join(f"'{k}'" for k in ROW_COUNTS)
+    for k, row in enumerate(done["rows"]):
+        key = f"rows[{k}]"
+        if not isinstance(row, dict):
+            raise OutputError(f"key {key!r}: expected {expected}, got {shown(row)}{_AGAIN}", path=path)
+        missing = [name for name in ("run", "seed", "score", *ROW_COUNTS) if name not in row]
+        if missing:
+            raise OutputError(f"key {key!r}: expected {expected}; '{missing[0]}' is missing{_AGAIN}", path=path)
+        if not isinstance(row["run"], int) or isinstance(row["run"], bool) or row["run"] != k + 1:
+            raise OutputError(
+                f"key '{key}.run': expected {k + 1} (rows are runs 1, 2, ... in order), got {shown(row['run'])}{_AGAIN}",
+                path=path,
+            )
+        for name in ("seed", "score", *ROW_COUNTS):
+            whole = name != "score"
+            if not is_figure(row[name], whole):
+                what = "a whole number from 0" if whole else f"a number from {-MAX_FIGURE:g}"
+                raise OutputError(
+                    f"key '{key}.{name}': expected {what} to {MAX_FIGURE:g}, got {shown(row[name])}{_AGAIN}",
+                    path=path,
+                )
+        alpha = row.get("alpha_mean")
+        if alpha is not None and not (
+            isinstance(alpha, list) and len(alpha) == N_FEATURES and all(is_figure(a) for a in alpha)
+        ):
+            raise OutputError(
+                f"key '{key}.alpha_mean': expected null or a list of {N_FEATURES} finite numbers, "
+                f"got {shown(alpha)}{_AGAIN}",
+                path=path,
+            )
     return done
 
 
@@ -258,6 +310,19 @@ def _in_worker(fn: Callable, item):
     return fn(item)
 
 
+def connect(scheduler: str):
+    """A Dask ``Client`` of the scheduler at ``scheduler``, or ``UsageError`` with one line: an
+    address Dask cannot read, or no scheduler there (within Dask's connect timeout,
+    ``distributed.comm.timeouts.connect``, 30 s unless configured)."""
+    from dask.distributed import Client
+
+    try:
+        return Client(scheduler)
+    except (OSError, ValueError, TypeError) as exc:  # OSError: TimeoutError, refused, unknown host
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        raise UsageError(f"--scheduler {scheduler}: cannot connect ({reason})") from None
+
+
 def run_tasks(
     fn: Callable, items: Sequence, jobs: int = 1, scheduler: str | None = None
 ) -> Iterator[tuple[int, object]]:
@@ -284,7 +349,7 @@ def run_tasks(
             ):
                 yield from on(client)
             return
-        with Client(scheduler) as client:
+        with connect(scheduler) as client:
             yield from on(client)
         return
     if jobs <= 1 or len(items) <= 1:

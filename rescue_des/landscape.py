@@ -15,14 +15,22 @@ Seeds are the chain seeds of the scenario's seed (``seeding.chain_seed``) number
 ``seed_start``: a second landscape with another start meets fresh disasters, which is how a
 row picked as the best is checked without the luck of its selection.
 
-Finished runs are appended to ``runs.jsonl`` in the output folder as they complete, so an
-interrupted landscape goes on with ``resume`` where it stopped.
+Finished runs are appended to ``runs.jsonl`` in the output folder as they complete, one JSON
+record a line, so an interrupted landscape goes on with ``resume`` where it stopped. Resuming
+reads every line back and refuses, naming the line, one that is not a run's record; only a cut
+last line (a write interrupted by Ctrl-C, a crash or a full disk) is taken for a run not done,
+and is run again. A write that fails (a full disk) is undone back to the last whole line, so what
+is already there stays readable.
 """
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import json
 import math
+import os
+import stat
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,7 +38,9 @@ from pathlib import Path
 import numpy as np
 
 from rescue_des.atomic import save_figure, write_json_atomic, write_text_atomic
-from rescue_des.errors import RescueDesError
+from rescue_des.errors import OutputError, RescueDesError
+from rescue_des.experiments import MAX_FIGURE, is_figure
+from rescue_des.json_input import loads, read_json, shown
 from rescue_des.police.features import FEATURE_NAMES, N_FEATURES
 from rescue_des.police.learners.fixed import EXPERT_ALPHA
 from rescue_des.scenario import Scenario
@@ -42,6 +52,10 @@ CLAIRVOYANT = "clairvoyant (α = 1 on the true state)"
 RANDOM_FAMILY_SEED = 2006  # the log-uniform rows of the default family are the same everywhere
 RANDOM_ROWS = 12
 SHORT = ("self", "refuge", "fire", "AT", "FB", "PF", "civ", "req")  # short feature names for row names
+# an α component of an α file is at most this: the default family spans 0.05-10 and only the ratios
+# of the α matter, so a larger one is a mistake, and Σ αᵢ cᵢ of much larger ones overflows
+MAX_ALPHA = 1e6
+RUN_FIELDS = ("key", "score", "civilians_alive", "humans_alive", "burnt_buildings")  # what a table reads back
 
 
 @dataclass(frozen=True)
@@ -118,17 +132,13 @@ def default_family() -> list[Row]:
 
 
 def read_alpha_file(path: str | Path) -> list[Row]:
-    """Rows from a JSON list of ``{"name": ..., "alpha": [8 numbers]}`` (α ≥ 0, not all 0)."""
+    """Rows from a JSON list of ``{"name": ..., "alpha": [8 numbers]}`` (0 <= α <= ``MAX_ALPHA``,
+    not all 0)."""
     from rescue_des.errors import read_input
 
     path = Path(path)
-    raw = read_input(path, RescueDesError)
-    try:
-        data = json.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise RescueDesError(f"byte offset {exc.start}: not UTF-8 text", path=path) from None
-    except json.JSONDecodeError as exc:
-        raise RescueDesError(f"not valid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}", path=path) from None
+    raw = read_input(path, RescueDesError, max_bytes=64 * 2**20)  # an α file is a few KB
+    data = read_json(raw, RescueDesError, path, 'expected a list of {"name": ..., "alpha": [8 numbers]}')
     if not isinstance(data, list) or not data:
         raise RescueDesError('expected a non-empty JSON list of {"name": ..., "alpha": [8 numbers]}', path=path)
     rows, names = [], set()
@@ -155,8 +165,10 @@ def read_alpha_file(path: str | Path) -> list[Row]:
                 path=path,
             )
         for i, a in enumerate(alpha):
-            if isinstance(a, bool) or not isinstance(a, int | float) or not math.isfinite(a) or a < 0:
-                raise RescueDesError(f"[{k}].alpha[{i}]: expected a finite number >= 0, got {a!r}", path=path)
+            if not is_figure(a) or not 0 <= a <= MAX_ALPHA:
+                raise RescueDesError(
+                    f"[{k}].alpha[{i}]: expected a finite number >= 0 and <= {MAX_ALPHA:g}, got {shown(a)}", path=path
+                )
         if not any(alpha):
             raise RescueDesError(f"[{k}].alpha: every α is 0; at least one must be > 0", path=path)
         rows.append(Row(name, "fixed", tuple(float(a) for a in alpha)))
@@ -372,19 +384,143 @@ def plot(summary: dict, out: str | Path) -> Path:
 def check_landscape_folder(out: str | Path, *, resume: bool, force: bool) -> None:
     """An output folder holding another landscape's runs is kept unless ``resume`` (go on with
     them) or ``force`` (delete them): never lose finished runs by accident."""
-    from rescue_des.errors import OutputError
-
     log = Path(out) / "runs.jsonl"
-    if not log.exists() or resume:
+    if not os.path.lexists(log) or resume:
         return
     if not force:
-        n = sum(1 for line in log.read_text(encoding="utf-8").splitlines() if line.strip())
+        n = sum(1 for line in _log_bytes(log).splitlines() if line.strip())
+        if n == 0:
+            return  # an empty log (a landscape stopped before its first run finished) holds nothing to keep
         raise OutputError(
             f"--out: holds a landscape's {n} finished runs ({log.name}); --resume goes on with them, --force replaces them",
             path=out,
         )
     for name in ("runs.jsonl", "landscape.json", "landscape.md", "landscape.png"):
-        (Path(out) / name).unlink(missing_ok=True)
+        try:
+            (Path(out) / name).unlink(missing_ok=True)
+        except OSError as exc:
+            raise OutputError(f"--force: cannot remove it ({exc.strerror})", path=Path(out) / name) from None
+
+
+def _log_bytes(log: Path) -> bytes:
+    """The bytes of a run log (none if it is missing); a folder, a device or a pipe is refused
+    before reading (a device such as /dev/zero never ends)."""
+    again = "expected the landscape's run log; use --force to replace it"
+    try:
+        mode = log.stat().st_mode
+        if stat.S_ISDIR(mode):
+            raise OutputError(f"is a folder, {again}", path=log)
+        if not stat.S_ISREG(mode):
+            raise OutputError(f"is not a regular file (a device or a pipe), {again}", path=log)
+        return log.read_bytes()
+    except FileNotFoundError:
+        return b""
+    except OSError as exc:
+        raise OutputError(f"cannot read ({exc.strerror}); {again}", path=log) from None
+
+
+def read_runs(log: str | Path) -> tuple[dict[str, dict], int]:
+    """The runs of a run log by key, and the byte offset where its whole lines end.
+
+    A line that is not a run's record is ``OutputError`` naming the line: the log was damaged
+    after it was written, and resuming over it would drop or repeat runs unseen. Only a last line
+    with no newline that is not a record (a write cut by an interruption) is taken for a run not
+    done: it is left out, the offset stops before it, and the next write replaces it."""
+    log = Path(log)
+    data = _log_bytes(log)
+    done: dict[str, dict] = {}
+    lines = data.split(b"\n")  # the last item: what follows the last newline (b"" when none)
+    start = end = 0
+    for number, line in enumerate(lines, start=1):
+        cut = number == len(lines)  # no newline after it
+        if line.strip():
+            try:
+                entry = _run_record(line)
+            except ValueError as exc:
+                if cut:
+                    break  # a line cut by an interruption: that run is done again
+                raise OutputError(
+                    f"line {number}: {exc}; delete or mend that line to keep the other runs, "
+                    "or use --force to replace them all",
+                    path=log,
+                ) from None
+            done[entry["key"]] = entry
+        start += len(line) + 1
+        end = min(start, len(data))
+    return done, end
+
+
+def _run_record(line: bytes) -> dict:
+    """A run log's line as a run's record, else ``ValueError`` saying what it is instead."""
+    expected = "expected a run record with " + ", ".join(f"'{k}'" for k in RUN_FIELDS)
+    try:
+        entry = loads(line.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{expected}, got bytes that are not UTF-8 text (at byte {exc.start} of the line)") from None
+    except ValueError:  # not JSON, or nested too deeply
+        raise ValueError(f"{expected}, got a line that is not JSON") from None
+    if not isinstance(entry, dict):
+        raise ValueError(f"{expected}, got {shown(entry)}")
+    missing = [k for k in RUN_FIELDS if k not in entry]
+    if missing:
+        raise ValueError(f"{expected}; '{missing[0]}' is missing")
+    if not isinstance(entry["key"], str):
+        raise ValueError(f"key 'key': expected a string, got {shown(entry['key'])}")
+    for name in RUN_FIELDS[1:]:
+        if not is_figure(entry[name]):
+            raise ValueError(
+                f"key {name!r}: expected a number from {-MAX_FIGURE:g} to {MAX_FIGURE:g}, got {shown(entry[name])}"
+            )
+    return entry
+
+
+def _open_log(path: Path):
+    """The run log opened to append and read its end, unbuffered (a test replaces it)."""
+    return open(path, "a+b", buffering=0)
+
+
+class _RunLog:
+    """Appends a run's record a line at a time; opened at the first record, so a landscape that
+    fails before any run finishes (a scheduler it cannot reach) leaves no log behind. The
+    file is cut back to ``end`` (the whole lines ``read_runs`` kept) before the first write, and a
+    failed write is undone back to the last whole line."""
+
+    def __init__(self, path: Path, end: int | None = None) -> None:
+        self.path, self.end, self.file = path, end, None
+
+    def append(self, record: dict, kept: int) -> None:
+        line = (json.dumps(record) + "\n").encode("utf-8")
+        start = None
+        try:
+            if self.file is None:
+                self.file = _open_log(self.path)
+                if self.end is not None and self.file.seek(0, os.SEEK_END) > self.end:
+                    self.file.truncate(self.end)  # the cut last line that read_runs left out
+            start = self.file.seek(0, os.SEEK_END)
+            if start > 0:
+                self.file.seek(start - 1)
+                if self.file.read(1) != b"\n":
+                    line = b"\n" + line  # a whole record with no newline after it: keep it whole
+            view = memoryview(line)
+            while view:
+                written = self.file.write(view)
+                if not written:
+                    raise OSError(errno.EIO, "the file took no bytes")
+                view = view[written:]
+        except OSError as exc:
+            if start is not None:
+                with contextlib.suppress(OSError):  # else left as a cut last line, which read_runs passes over
+                    self.file.truncate(start)
+            raise OutputError(
+                f"cannot write ({exc.strerror or exc}); the {kept} runs before are kept in it: "
+                "go on with the same command and --resume",
+                path=self.path,
+            ) from None
+
+    def close(self) -> None:
+        if self.file is not None:
+            self.file.close()
+            self.file = None
 
 
 def run_landscape(
@@ -408,30 +544,29 @@ def run_landscape(
     rows = _with_reference(rows)
     log = out / "runs.jsonl"
     done: dict[str, dict] = {}
-    if resume and log.exists():
-        for line in log.read_text(encoding="utf-8").splitlines():
-            try:
-                entry = json.loads(line)
-            except json.JSONDecodeError:
-                continue  # a line cut by an interruption: that run is done again
-            done[entry["key"]] = entry
+    end = None
+    if resume:
+        done, end = read_runs(log)
     cells = [Cell(scenario, row, s, cycles) for row in rows for s in seeds]
     todo = [c for c in cells if c.key not in done]
     from rescue_des.errors import Interrupted
 
-    with log.open("a", encoding="utf-8") as f:
-        try:
-            for n, (k, result) in enumerate(run_tasks(run_cell, todo, jobs=jobs, scheduler=scheduler), start=1):
-                done[todo[k].key] = result
-                f.write(json.dumps(result) + "\n")
-                f.flush()
-                if on_run:
-                    on_run(result, n, len(todo))
-        except Interrupted as exc:
-            finished = len(done)
-            raise Interrupted(
-                f"{exc}; {finished} of {len(cells)} runs are kept in {log}: go on with the same command and --resume"
-            ) from None
+    writer = _RunLog(log, end)
+    tasks = run_tasks(run_cell, todo, jobs=jobs, scheduler=scheduler)
+    try:
+        for n, (k, result) in enumerate(tasks, start=1):
+            writer.append(result, kept=len(done))
+            done[todo[k].key] = result
+            if on_run:
+                on_run(result, n, len(todo))
+    except Interrupted as exc:
+        finished = len(done)
+        raise Interrupted(
+            f"{exc}; {finished} of {len(cells)} runs are kept in {log}: go on with the same command and --resume"
+        ) from None
+    finally:
+        tasks.close()  # a failed write stops the work still running (a pool, a Dask client)
+        writer.close()
     summary = _finite(summarize(rows, seeds, done, scenario, cycles))  # as written: no NaN (None instead)
     summary["cycles"] = cycles or scenario.run.cycles
     write_json_atomic(out / "landscape.json", summary)
