@@ -356,6 +356,7 @@ def reproduce_cmd(
     if resume and force:
         raise UsageError("--resume and --force: give one (continue the chains in --out, or replace them)")
     folder = check_output_folder(out or Path("out") / paper, "--out")
+    _reach_scheduler(scheduler)  # before --force deletes anything
     kw = dict(
         jobs=jobs,
         scheduler=scheduler,
@@ -387,7 +388,8 @@ def landscape_cmd(
     alphas: Annotated[
         Path | None,
         typer.Option(
-            metavar="FILE", help='JSON list of {"name": ..., "alpha": [8 numbers]} (default: the built-in family).'
+            metavar="FILE",
+            help='JSON list of {"name": ..., "alpha": [8 numbers from 0 to 1e6]} (default: the built-in family).',
         ),
     ] = None,
     store: Annotated[
@@ -427,6 +429,7 @@ def landscape_cmd(
     rows = read_alpha_file(alphas) if alphas is not None else default_family()
     rows += store_rows(store or [])
     check_output_folder(out, "--out")
+    _reach_scheduler(scheduler)  # before --force deletes anything
     check_landscape_folder(out, resume=resume, force=force)
     seed_list = landscape_seeds(scen, seeds, seed_start)
 
@@ -545,6 +548,15 @@ def scenario_check_cmd(file: Annotated[Path, typer.Argument(metavar="FILE", help
     city = load_city(scenario)
     check_script(scenario, city)  # what a run checks before it starts
     print(f"{file}: ok ({scenario.map.format} map, {city.n_buildings} buildings, {city.n_roads} roads)")
+
+
+def _reach_scheduler(scheduler: str | None) -> None:
+    """A Dask scheduler that cannot be reached is one line before any output is touched."""
+    if scheduler is None or scheduler == "local":
+        return
+    from rescue_des.experiments import connect
+
+    connect(scheduler).close()
 
 
 def _usage_line(exc: typer.TyperException) -> str:

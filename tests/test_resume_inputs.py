@@ -244,6 +244,16 @@ def test_a_scheduler_out_of_reach_is_one_line_and_leaves_no_run_log(made, tmp_pa
     assert_one_line_error(res, "--scheduler bogus: cannot connect", "port")
 
 
+def test_force_with_a_scheduler_out_of_reach_keeps_the_landscape(made, tmp_path, unused_address):
+    """--force replaces a landscape only once the runs can go somewhere: it used to delete first."""
+    out = tmp_path / "lo"
+    shutil.copytree(made["landscape"], out)
+    before = (out / "runs.jsonl").read_bytes()
+    res = run_cli(*landscape_args(made["alphas"], out, "--force", "--scheduler", unused_address))
+    assert_one_line_error(res, f"--scheduler {unused_address}: cannot connect")
+    assert (out / "runs.jsonl").read_bytes() == before and (out / "landscape.json").exists()
+
+
 def test_the_chains_executor_names_the_scheduler_too(unused_address):
     """``reproduce`` runs its chains through the same executor."""
     from rescue_des.experiments import run_tasks
