@@ -255,6 +255,22 @@ class Scenario(_Section):
     # the file itself, so that errors about its map name it and the key (not part of the schema)
     source: str = Field(default="", exclude=True)
 
+    @model_validator(mode="after")
+    def _counts_for_generated_maps(self) -> Scenario:
+        """Population counts place people on a generated city; a map from files brings its own,
+        so a count set there would be silently ignored: an error instead."""
+        if self.map.format == "generated":
+            return self
+        for key in ("civilians", "fire_brigades", "police_forces", "ambulance_teams", "refuges", "fire_points"):
+            if getattr(self.population, key) != PopulationSection.model_fields[key].default:
+                raise ValueError(
+                    f"population.{key}: counts apply to generated maps; a {self.map.format} map brings its own "
+                    f"population (keep fewer with population.keep.{key})"
+                    if key != "refuges"
+                    else f"population.refuges: counts apply to generated maps; a {self.map.format} map has its own refuges"
+                )
+        return self
+
     @field_validator("name")
     @classmethod
     def _one_file_name(cls, name: str) -> str:
@@ -329,7 +345,7 @@ def _one_line(exc: ValidationError) -> str:
     err = exc.errors()[0]
     loc = _format_location(tuple(p for p in err["loc"] if not str(p).startswith("function-after")))
     msg = err["msg"]
-    named = re.fullmatch(r"Value error, (script\[\d+\]\.\w+): (.*)", msg, re.DOTALL)
+    named = re.fullmatch(r"Value error, ((?:script\[\d+\]|population)\.\w+): (.*)", msg, re.DOTALL)
     if loc == "(top level)" and named:  # a whole-scenario check that names its own key
         return f"key {named.group(1)}: {named.group(2)}"
     if err["type"] == "extra_forbidden":

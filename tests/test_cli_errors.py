@@ -165,6 +165,7 @@ def test_counts_are_bounded(cli, args, needles):
         ('name = "a/b"\n', "key name"),
         ('[map]\npath = "../kobe-legacy"\n', "map.format"),
         ("[map.generate]\nbuildings = 50\n[population]\nrefuges = 100\n", "population.refuges"),
+        ('[map]\nformat = "legacy"\npath = "x"\n[population]\ncivilians = 200\n', "key population.civilians"),
     ],
 )
 def test_scenario_counts_are_bounded(cli, tmp_path, toml, key):
