@@ -247,6 +247,21 @@ def test_truncated_copy_is_partial(rec, recorded, tmp_path, capsys):
 # ---- bad input ------------------------------------------------------------------------------
 
 
+def test_a_cut_header_and_flipped_bytes_are_told_apart(recorded, tmp_path):
+    """Both hold no record of ours; only one of them is a file cut short (it said so of both)."""
+    data = recorded[0].read_bytes()
+    cut, flipped = tmp_path / "cut.mcap", tmp_path / "flip.mcap"
+    cut.write_bytes(data[:20])
+    flipped.write_bytes(data[:8] + bytes(b ^ 0xFF for b in data[8:60]) + data[60:])
+    with pytest.raises(RecordingError, match="its header is cut off"):
+        analysis.load(cut)
+    with pytest.raises(RecordingError, match=r"damaged before its first rescue_des record \(RecordLength"):
+        analysis.load(flipped)
+    middle = tmp_path / "half.mcap"
+    middle.write_bytes(data[: len(data) // 2])
+    assert "cut short" in analysis.load(middle).partial_reason
+
+
 def _missing(tmp_path: Path) -> Path:
     return tmp_path / "nope.mcap"
 

@@ -202,9 +202,9 @@ class Recording:
             return ""
         if self.error:
             kind, _, detail = self.error.partition(": ")
-            return f"the file is cut short or damaged ({detail.strip() or kind})"
+            return f"the file is damaged ({detail.strip() or kind})"
         if self.end is None:
-            return "the file has no end record"
+            return "the file is cut short: it has no end record (a run killed before it closed it)"
         return "the run stopped before its last cycle"
 
     def events_of(self, kind: str) -> pa.Table:
@@ -309,7 +309,10 @@ def load(path: str | Path) -> Recording:
             f"damaged MCAP ({type(exc).__name__}: {exc}); expected a .mcap written by rescue-des run", path=path
         ) from None
     if "rescue_des" not in content.metadata and not any(content.messages.get(t) for t in TABLES.values()):
-        what = "its header is cut off" if content.partial else "no rescue_des metadata record or channels"
+        if content.error:  # a record that could not be read, before any of ours
+            what = f"damaged before its first rescue_des record ({content.error})"
+        else:
+            what = "its header is cut off" if content.partial else "no rescue_des metadata record or channels"
         raise RecordingError(
             f"not a rescue_des recording: {what} (expected a .mcap written by rescue-des run)", path=path
         )

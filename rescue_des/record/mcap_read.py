@@ -67,7 +67,9 @@ def read_mcap_content(path: str | Path) -> McapContent:
                     out.metadata[record.name] = dict(record.metadata)
                 elif isinstance(record, DataEnd | Footer):
                     out.partial = False
-        except (McapError, EOFError, struct.error, zstandard.ZstdError, ValueError, OverflowError, KeyError) as exc:
+        except (EOFError, struct.error):  # the file ends inside a record: cut off (a killed run)
+            out.partial = True
+        except (McapError, zstandard.ZstdError, ValueError, OverflowError, KeyError) as exc:
             # a damaged record (a flipped length, an unknown channel id) ends what can be read
             out.partial = True
             out.error = f"{type(exc).__name__}: {exc}"
