@@ -84,3 +84,20 @@ def test_simulation_has_the_blockades_of_now():
 def test_block_of_the_wrong_shape_is_refused(tiny_city):
     with pytest.raises(ValueError, match=r"one width per road, \(14,\)"):
         to_networkx(tiny_city, block=np.zeros(3))
+
+
+def test_the_readme_networkx_example_prints_what_the_readme_says():
+    """The README's snippet, run as it is written; its comment gives the figure it prints."""
+    import contextlib
+    import io
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    section = readme[readme.index("### For your own analysis: networkx") :]
+    code = section[section.index("```python") + len("```python") : section.index("```", section.index("```python") + 9)]
+    claimed = re.search(r"#\s*(\d+)\s*$", code.strip()).group(1)
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(compile(code, "README.md", "exec"), {})
+    assert out.getvalue().split()[0] == claimed, out.getvalue()
