@@ -20,6 +20,7 @@ import simpy
 from rescue_des import events as ev
 from rescue_des import score as scoring
 from rescue_des.agents.world_api import AgentWorldAPI
+from rescue_des.arguments import check_run, checked_coefficients
 from rescue_des.city.cache import prepared_city
 from rescue_des.city.prepared import PreparedCity
 from rescue_des.comms import Comms
@@ -72,6 +73,13 @@ class Simulation(AgentWorldAPI, RewardAccounting, ScriptRunner, ScoreSampler):
         progress: Callable[[int, int], None] | None = None,
         fire_params: fire.FireParams | None = None,
     ) -> None:
+        scenario = check_run(scenario, seed, cycles, responders, police)
+        coefficients = checked_coefficients(coefficients, police or scenario.police.coefficients)
+        if prepared is not None and not isinstance(prepared, PreparedCity):
+            raise TypeError(
+                f"prepared must be a PreparedCity (city.cache.prepared_city) or None, not {type(prepared).__name__}"
+            )
+        self._ran = False
         self.scenario = scenario
         self.seed = scenario.run.seed if seed is None else int(seed)
         self.cycles = scenario.run.cycles if cycles is None else int(cycles)
@@ -322,6 +330,9 @@ class Simulation(AgentWorldAPI, RewardAccounting, ScriptRunner, ScoreSampler):
 
     # ---- the run ------------------------------------------------------------------------
     def run(self) -> RunResult:
+        if self._ran:
+            raise RuntimeError("this Simulation has run already: make a new one for another run")
+        self._ran = True
         start = time.perf_counter()
         self.env.run(until=self.cycles * self.dt + 1.0)
         self.finish_learning()

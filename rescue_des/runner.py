@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from rescue_des.engine import Simulation
-from rescue_des.errors import Interrupted
+from rescue_des.errors import Interrupted, OutputError
 from rescue_des.result import RunResult
 from rescue_des.scenario import Scenario
 from rescue_des.world import POLICE_FORCE
@@ -83,6 +83,13 @@ def run(
     Keyword arguments go to ``engine.Simulation`` (cycles, responders, police, coefficients,
     progress, prepared).
     """
+    from rescue_des.atomic import check_output_file
+
+    for path, option, suffix in ((rerun, "rerun=", ".rrd"), (mcap, "mcap=", ".mcap")):
+        if path is not None:
+            check_output_file(path, option, suffix)
+    if rerun is not None and mcap is not None and Path(rerun).resolve() == Path(mcap).resolve():
+        raise OutputError("rerun= and mcap= name the same file", path=rerun)
     try:
         sim = Simulation(scenario, seed=seed, **kwargs)
     except KeyboardInterrupt:

@@ -357,6 +357,10 @@ def _one_line(exc: ValidationError) -> str:
 
 
 def parse_scenario(data: dict[str, Any], *, source: str = "<scenario>", base_dir: str = ".") -> Scenario:
+    if not isinstance(data, dict):
+        raise TypeError(
+            f"parse_scenario takes a dict of scenario keys (as a TOML file holds), not {type(data).__name__}"
+        )
     for internal in ("base_dir", "source"):
         if internal in data:
             raise ScenarioError(f"key {internal}: unknown key", path=source)
