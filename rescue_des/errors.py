@@ -47,11 +47,16 @@ class Interrupted(Exception):
     script can tell an aborted run from a finished one (the CLI prints it and exits 130)."""
 
 
-def read_input(path: str | Path, error: type[RescueDesError], *, max_bytes: int | None = None) -> bytes:
+#: no input of ours (a scenario, a map file, a store) comes near this; a device or pipe has no size
+MAX_INPUT_BYTES = 2**31
+
+
+def read_input(path: str | Path, error: type[RescueDesError], *, max_bytes: int | None = MAX_INPUT_BYTES) -> bytes:
     """The bytes of an input file, or ``error`` with one line: not found, a folder, unreadable.
 
-    With ``max_bytes``, also refuse, before reading it whole, what is not a regular file (a device
-    such as /dev/zero or a pipe has no size and may never end) and a file larger than that.
+    Also refused, before it is read whole: what is not a regular file (a device such as
+    /dev/zero or a pipe has no size and may never end, or hang at open) and a file larger than
+    ``max_bytes`` (``None``: no bound, for a caller that knows its input).
     """
     path = Path(path)
     try:

@@ -289,3 +289,20 @@ def test_learning_plots_tick_whole_runs(tmp_path, monkeypatch):
     assert len(ticks) == 2
     for t in ticks:
         assert len(t) and all(float(x).is_integer() for x in t), t
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs named pipes")
+def test_a_pipe_given_as_an_input_file_is_refused_without_hanging(tmp_path):
+    """Opening a pipe nobody writes to blocked for ever; reading a device never ended."""
+    os.mkfifo(tmp_path / "s.toml")
+    write_legacy(make_tiny_city(), tmp_path / "m")
+    (tmp_path / "m" / "gisini.txt").unlink()
+    os.mkfifo(tmp_path / "m" / "gisini.txt")
+    for args, needle in (
+        (["run", "s.toml", "--cycles", "3", "--no-record"], "s.toml"),
+        (["map", "info", "m"], "gisini.txt"),
+    ):
+        proc = subprocess.run(
+            [sys.executable, "-m", "rescue_des", *args], capture_output=True, text=True, timeout=60, cwd=tmp_path
+        )
+        assert_one_line_error(proc, needle, "not a regular file")
