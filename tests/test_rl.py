@@ -16,14 +16,14 @@ pytest.importorskip("pettingzoo")
 
 import gymnasium as gym
 from gymnasium.utils.env_checker import check_env
-from pettingzoo.test import parallel_api_test
+from pettingzoo.test import parallel_api_test, parallel_seed_test
 
 from rescue_des import events as ev
 from rescue_des import load_scenario, run
 from rescue_des.engine import Simulation
-from rescue_des.errors import ScenarioError
+from rescue_des.errors import OutputError, ScenarioError
 from rescue_des.police.policy import choose
-from rescue_des.rl import GYM_ID, ActionError, EpisodeOver, RescueParallelEnv, RescuePoliceEnv
+from rescue_des.rl import GYM_ID, ActionError, EpisodeOver, RescueParallelEnv, RescuePoliceEnv, UnknownAgent
 from rescue_des.rl.episode import prepare
 
 CYCLES = 40
@@ -121,6 +121,29 @@ def test_gymnasium_check_env_passes_without_warnings():
         env = gym.make(GYM_ID, cycles=20)
         check_env(env.unwrapped)  # the registered spec: render modes and close are checked too
         env.close()
+
+
+def test_pettingzoo_parallel_seed_test_passes_with_illegal_action_wrap(prepared):
+    # seed_test steps with unmasked samples of the action space: with the default "raise" a
+    # masked row is an ActionError, so it needs "wrap" (as Gymnasium's check_env does)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        parallel_seed_test(lambda: RescueParallelEnv(cycles=20, illegal_action="wrap", prepared=prepared))
+    with pytest.raises(ActionError, match="masked"):
+        parallel_seed_test(lambda: RescueParallelEnv(cycles=20, prepared=prepared))
+
+
+def test_render_mode_follows_gymnasiums_convention(prepared):
+    for make in (RescueParallelEnv, RescuePoliceEnv):
+        env = make(cycles=20, render_mode=None, prepared=prepared)
+        assert env.render_mode is None and env.metadata["render_modes"] == []
+        env.reset(seed=1)
+        assert env.render() is None
+        with pytest.raises(ValueError, match=r"render_mode must be None .* not 'human'.*rerun="):
+            make(cycles=20, render_mode="human", prepared=prepared)
+    assert gym.make(GYM_ID, cycles=20, render_mode=None).unwrapped.render_mode is None
+    with pytest.warns(UserWarning, match="render_modes"), pytest.raises(ValueError, match="not 'human'"):
+        gym.make(GYM_ID, cycles=20, render_mode="human")  # gymnasium warns, then the env refuses
 
 
 # ---- the same simulation as run -----------------------------------------------------------------
@@ -342,3 +365,87 @@ def test_bad_actions_are_clear_errors(prepared):
     assert not mask.all()
     with pytest.raises(ActionError, match="masked"):
         single.step(int(mask.sum()))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        (
+            {"mcap": "out/ep{foo}.mcap"},
+            r"mcap='out/ep\{foo\}\.mcap' has an unknown field \{foo\}; .* only \{episode\} and \{seed\}",
+        ),
+        ({"mcap": "ep{}.mcap"}, r"mcap='ep\{\}\.mcap' has a positional field"),
+        ({"mcap": "ep{0}.mcap"}, r"mcap=.* has an unknown field \{0\}"),
+        ({"mcap": "ep{.mcap"}, r"mcap='ep\{\.mcap' is not a valid path template"),
+        ({"mcap": "ep}.mcap"}, r"mcap=.* is not a valid path template"),
+        ({"mcap": "ep{seed:s}.mcap"}, r"mcap=.* are integers"),
+        ({"mcap": "ep{episode}.rrd"}, r"mcap=.*: expected a file name ending in \.mcap"),
+        ({"mcap": 3}, r"mcap must be a path"),
+        ({"rerun": "{episode[0]}.rrd"}, r"rerun='\{episode\[0\]\}\.rrd' has an unknown field \{episode\[0\]\}"),
+        ({"rerun": "{episode.real}.rrd"}, r"rerun=.* has an unknown field"),
+        ({"rerun": "ep{seed}.mcap"}, r"rerun=.*: expected a file name ending in \.rrd"),
+    ],
+)
+def test_recording_templates_are_checked_when_the_env_is_made(prepared, kwargs, message):
+    for make in (RescueParallelEnv, RescuePoliceEnv):
+        with pytest.raises(ValueError, match=message):
+            make(cycles=20, prepared=prepared, **kwargs)
+
+
+def test_a_good_recording_template_is_filled_in_and_an_unwritable_one_is_an_output_error(tmp_path, prepared):
+    from rescue_des.rl.episode import recording_paths
+
+    env = RescueParallelEnv(cycles=20, prepared=prepared, mcap=tmp_path / "ep{episode:03d}-{seed}-{{x}}.MCAP")
+    assert recording_paths(*env.recording, 4, 7) == (None, str(tmp_path / "ep004-7-{x}.MCAP"))
+    (tmp_path / "file").write_text("")
+    env = RescuePoliceEnv(cycles=20, prepared=prepared, rerun=tmp_path / "file" / "ep{episode}.rrd")
+    with pytest.raises(OutputError, match=r"file: rerun: is a file, expected a folder"):
+        env.reset(seed=1)
+
+
+def test_numpy_integers_are_integers_and_max_candidates_is_bounded(prepared):
+    env = RescuePoliceEnv(police=np.int64(1), cycles=np.int64(20), max_candidates=np.int32(8), prepared=prepared)
+    assert (env.police, env.cycles, env.limit) == (1, 20, 8)
+    assert all(type(v) is int for v in (env.police, env.cycles, env.limit))
+    assert env.action_space.n == 8 and env.observation_space["features"].shape == (8, 8)
+    assert env.reset(seed=np.uint32(1))[1]["acting"]
+    par = RescueParallelEnv(police=np.arange(2, 4), cycles=np.int16(20), max_candidates=np.int64(8), prepared=prepared)
+    assert par.possible_agents == ["police_2", "police_3"] and par.limit == 8
+    for bad in (np.bool_(True), True, 1.0):
+        with pytest.raises(ValueError, match=r"police must be an index in 0\.\.9"):
+            RescuePoliceEnv(police=bad, prepared=prepared)
+    RescuePoliceEnv(cycles=20, max_candidates=10_000, prepared=prepared)
+    for bad in (10_001, 10**8, np.int64(10**8)):
+        with pytest.raises(ValueError, match=r"max_candidates must be an integer in 1\.\.10000 .* not .*1000"):
+            RescueParallelEnv(cycles=20, max_candidates=bad, prepared=prepared)
+
+
+@pytest.mark.parametrize(
+    ("police", "message"),
+    [
+        ([1.9], r"item 0 is 1\.9 \(float\), not an integer"),
+        ("12", r"not '12' \(str\)"),
+        (3, r"not 3 \(int\)"),
+        (["a"], r"item 0 is 'a' \(str\), not an integer"),
+        ([True], r"item 0 is True \(bool\), not an integer"),
+        ({1, 2}, r"not \{1, 2\} \(set\)"),
+        ([0, 10], r"item 1 is 10, out of range"),
+        ([-1], r"item 0 is -1, out of range"),
+        ([], r"not an empty list"),
+        ([2, 1, 2], r"not \[2, 1, 2\]: 2 more than once"),
+        (np.array([[1, 2]]), r"not array"),
+    ],
+)
+def test_the_parallel_envs_police_must_be_a_sequence_of_distinct_indices(prepared, police, message):
+    with pytest.raises(ValueError, match=r"police must be distinct indices in 0\.\.9 .*" + message):
+        RescueParallelEnv(cycles=20, police=police, prepared=prepared)
+
+
+def test_the_spaces_of_an_unknown_agent_are_a_clear_key_error(prepared):
+    env = RescueParallelEnv(cycles=20, police=[0, 5], prepared=prepared)
+    assert env.observation_space("police_5") is env.observation_space("police_5")
+    for space in (env.observation_space, env.action_space):
+        for agent in ("police_99", "police_1", "nobody", ["unhashable"]):
+            with pytest.raises(UnknownAgent, match=r"^no such agent .*; the agents are police_0, police_5$") as got:
+                space(agent)
+            assert isinstance(got.value, KeyError)  # what PettingZoo's default (a dict lookup) raises

@@ -17,7 +17,7 @@ except ImportError as exc:  # without the extra: say what to install
         f"rescue_des.rl needs the 'rl' extra ({exc.name} is missing): pip install 'rescue_des[rl]'"
     ) from exc
 
-from rescue_des.rl.episode import ActionError, EpisodeOver
+from rescue_des.rl.episode import ActionError, EpisodeOver, UnknownAgent
 from rescue_des.rl.parallel import RescueParallelEnv
 from rescue_des.rl.single import RescuePoliceEnv
 
@@ -25,4 +25,4 @@ GYM_ID = "rescue_des/Police-v0"
 if GYM_ID not in gymnasium.registry:
     gymnasium.register(id=GYM_ID, entry_point="rescue_des.rl.single:RescuePoliceEnv")
 
-__all__ = ["GYM_ID", "ActionError", "EpisodeOver", "RescueParallelEnv", "RescuePoliceEnv"]
+__all__ = ["GYM_ID", "ActionError", "EpisodeOver", "RescueParallelEnv", "RescuePoliceEnv", "UnknownAgent"]

@@ -13,8 +13,9 @@ recording sinks do.
 
 from __future__ import annotations
 
+import string
 import time
-from collections.abc import Callable, Generator
+from collections.abc import Callable, Generator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -24,13 +25,15 @@ import simpy
 from gymnasium import spaces
 from simpy.events import EventPriority
 
+from rescue_des.arguments import choice
+from rescue_des.atomic import check_output_file
 from rescue_des.city.load import load_city
 from rescue_des.city.prepared import PreparedCity, prepare_city
 from rescue_des.engine import Simulation
 from rescue_des.errors import RescueDesError
 from rescue_des.police.features import N_FEATURES
 from rescue_des.police.learners.fixed import FixedCoefficients
-from rescue_des.scenario import Scenario, load_scenario
+from rescue_des.scenario import Scenario
 from rescue_des.world import POLICE_FORCE
 
 RewardMode = Literal["prl", "score", "both"]
@@ -40,6 +43,11 @@ ILLEGAL: tuple[str, ...] = ("raise", "wrap")
 FIXED_POLICE: tuple[str, ...] = ("uniform", "expert", "belbic", "prl")
 #: the observation of one police (``Dict`` keys, in the space's order)
 OBS_KEYS = ("action_mask", "cycle", "features", "position")
+#: the most candidate rows an environment takes (a decision has at most a few hundred candidates:
+#: 394 for a free police of the default city); the observation holds ``max_candidates`` × 8 floats
+MAX_CANDIDATES = 10_000
+#: the fields a recording path may hold, filled in for each episode
+RECORDING_FIELDS = ("episode", "seed")
 #: a policy for police the learner does not control: observation → candidate row
 Policy = Callable[[dict[str, np.ndarray]], int]
 _FIRST = EventPriority(-1)  # ahead of URGENT: what SimPy uses to resume an event stopped mid-way
@@ -51,6 +59,14 @@ class ActionError(RescueDesError, ValueError):
 
 class EpisodeOver(RescueDesError, RuntimeError):
     """``step`` before ``reset`` or after the episode ended."""
+
+
+class UnknownAgent(RescueDesError, KeyError):
+    """``observation_space(agent)`` or ``action_space(agent)`` of an agent the environment does not
+    have: a ``KeyError`` (what PettingZoo's default, a dict lookup, raises) with a readable message."""
+
+    def __str__(self) -> str:  # KeyError's own would show the message in quotes
+        return str(self.args[0])
 
 
 @dataclass(frozen=True)
@@ -104,19 +120,87 @@ class _Collector(FixedCoefficients):
         return None
 
 
-def as_scenario(scenario: Scenario | str | Path | None) -> Scenario:
-    """A ``Scenario`` from itself, a TOML path, or None (the embedded default)."""
-    if scenario is None or isinstance(scenario, str | Path):
-        return load_scenario(scenario)
-    if isinstance(scenario, Scenario):
-        return scenario
-    raise TypeError(f"scenario must be a Scenario, a path to a TOML file or None, not {type(scenario).__name__}")
+def is_int(value: Any) -> bool:
+    """An integer, Python's or numpy's, and not a bool."""
+    return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
 
 
-def check_choice(name: str, value: str, allowed: tuple[str, ...]) -> str:
-    if value not in allowed:
-        raise ValueError(f"{name} must be one of {', '.join(map(repr, allowed))}, not {value!r}")
-    return value
+def shown(value: Any) -> str:
+    """``value`` for an error message: its repr and its type."""
+    return f"{value!r} ({type(value).__name__})"
+
+
+def check_police_index(police: Any, n_police: int) -> int:
+    """The one police of the Gymnasium env: an index in 0..n_police-1."""
+    if not is_int(police) or not 0 <= int(police) < n_police:
+        raise ValueError(f"police must be an index in 0..{n_police - 1} (the scenario's police), not {shown(police)}")
+    return int(police)
+
+
+def check_police_list(police: Any, n_police: int) -> list[int]:
+    """The police that are agents of the parallel env: distinct indices in 0..n_police-1, sorted."""
+    if police is None:
+        return list(range(n_police))
+    expected = f"police must be distinct indices in 0..{n_police - 1} (a list such as [0, 5]; None for all)"
+    if isinstance(police, str | bytes) or not (
+        isinstance(police, Sequence) or (isinstance(police, np.ndarray) and police.ndim == 1)
+    ):
+        raise ValueError(f"{expected}, not {shown(police)}")
+    items = list(police)
+    if not items:
+        raise ValueError(f"{expected}, not an empty {type(police).__name__}")
+    for k, item in enumerate(items):
+        if not is_int(item):
+            raise ValueError(f"{expected}; item {k} is {shown(item)}, not an integer")
+        if not 0 <= int(item) < n_police:
+            raise ValueError(f"{expected}; item {k} is {int(item)}, out of range")
+    chosen = [int(i) for i in items]
+    twice = sorted({i for i in chosen if chosen.count(i) > 1})
+    if twice:
+        raise ValueError(f"{expected}, not {chosen!r}: {', '.join(map(str, twice))} more than once")
+    return sorted(chosen)
+
+
+def check_recording(name: str, path: Any, suffix: str) -> str | None:
+    """A recording path template (``{episode}`` and ``{seed}`` filled in per episode; ``{{``, ``}}``
+    for literal braces; a format spec such as ``{episode:03d}`` allowed) ending in ``suffix``."""
+    if path is None:
+        return None
+    if not isinstance(path, str | Path):
+        raise ValueError(f"{name} must be a path (str or Path) ending in {suffix}, or None, not {shown(path)}")
+    template = str(path)
+    fields = " and ".join(f"{{{f}}}" for f in RECORDING_FIELDS)
+    where = f"{name}={template!r}"
+    try:
+        parsed = list(string.Formatter().parse(template))
+    except ValueError as exc:  # "ep{.mcap", "ep}.mcap"
+        raise ValueError(
+            f"{where} is not a valid path template ({exc}); it may hold only {fields}, "
+            "and {{ or }} for a literal brace"
+        ) from None
+    for _, field, _, _ in parsed:
+        if field is not None and field not in RECORDING_FIELDS:
+            what = "a positional field {}" if field == "" else f"an unknown field {{{field}}}"
+            raise ValueError(f"{where} has {what}; a recording path may hold only {fields}")
+    try:
+        sample = template.format_map(dict.fromkeys(RECORDING_FIELDS, 0))
+    except (ValueError, TypeError) as exc:  # a format spec that an integer does not take: "{seed:s}"
+        raise ValueError(f"{where}: {exc}; {fields} are integers") from None
+    if Path(sample).suffix.lower() != suffix:
+        raise ValueError(f"{where}: expected a file name ending in {suffix}")
+    return template
+
+
+def check_render_mode(render_mode: Any, modes: Sequence[str]) -> None:
+    """Gymnasium's ``render_mode``: None or one of ``metadata["render_modes"]``."""
+    if render_mode is None or render_mode in modes:
+        return
+    supported = ", ".join(map(repr, modes)) if modes else "none: it draws nothing"
+    raise ValueError(
+        f"render_mode must be None or one of the render modes this environment supports ({supported}), "
+        f"not {shown(render_mode)}; to watch an episode, record it (rerun='out/ep{{episode}}.rrd') "
+        "and open it with `rescue-des view`"
+    )
 
 
 def position_bounds(prepared: PreparedCity) -> tuple[np.ndarray, np.ndarray]:
@@ -326,39 +410,46 @@ def prepare(scenario: Scenario) -> PreparedCity:
 
 def check_common(
     scenario: Scenario, cycles: int | None, reward: str, limit: int, illegal: str, others: str | Policy
-) -> int:
-    """Validate the arguments both environments share; returns the episode length in cycles."""
-    check_choice("reward", reward, REWARDS)
-    check_choice("illegal_action", illegal, ILLEGAL)
+) -> tuple[int, int]:
+    """Validate the arguments both environments share; returns (cycles, max_candidates) as ints."""
+    choice("reward", reward, REWARDS)
+    choice("illegal_action", illegal, ILLEGAL)
     if isinstance(others, str):
-        check_choice("others", others, FIXED_POLICE)
+        choice("others", others, FIXED_POLICE)
     elif not callable(others):
         raise TypeError(f"others must be one of {', '.join(FIXED_POLICE)} or a policy callable(obs) -> row")
-    if isinstance(limit, bool) or not isinstance(limit, int) or limit < 1:
-        raise ValueError(f"max_candidates must be a positive integer, not {limit!r}")
+    if not is_int(limit) or not 1 <= int(limit) <= MAX_CANDIDATES:
+        raise ValueError(
+            f"max_candidates must be an integer in 1..{MAX_CANDIDATES} (a decision has at most a few hundred "
+            f"candidates), not {shown(limit)}"
+        )
     n = scenario.run.cycles if cycles is None else cycles
-    if isinstance(n, bool) or not isinstance(n, int) or n <= scenario.run.agents_start_cycle:
+    if not is_int(n) or int(n) <= scenario.run.agents_start_cycle:
         raise ValueError(
             f"cycles must be an integer above run.agents_start_cycle = {scenario.run.agents_start_cycle} "
-            f"(the police first choose then), not {n!r}"
+            f"(the police first choose then), not {shown(n)}"
         )
-    return n
+    return int(n), int(limit)
 
 
 def check_seed(seed: Any) -> int | None:
     if seed is None:
         return None
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or int(seed) < 0:
-        raise ValueError(f"seed must be a non-negative integer or None, not {seed!r}")
+    if not is_int(seed) or int(seed) < 0:
+        raise ValueError(f"seed must be a non-negative integer or None, not {shown(seed)}")
     return int(seed)
 
 
 def recording_paths(
     rerun: str | Path | None, mcap: str | Path | None, episode: int, seed: int
 ) -> tuple[str | None, str | None]:
-    """``{episode}`` and ``{seed}`` in a recording path are filled in; without them each episode overwrites."""
+    """``{episode}`` and ``{seed}`` in a recording path (checked by ``check_recording``) are filled
+    in; without them each episode overwrites. ``OutputError`` if a path cannot be written."""
 
-    def fill(path):
-        return None if path is None else str(path).format_map({"episode": episode, "seed": seed})
+    def fill(path, name, suffix):
+        if path is None:
+            return None
+        filled = str(path).format_map({"episode": episode, "seed": seed})
+        return str(check_output_file(filled, name, suffix))
 
-    return fill(rerun), fill(mcap)
+    return fill(rerun, "rerun", ".rrd"), fill(mcap, "mcap", ".mcap")

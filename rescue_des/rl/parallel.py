@@ -19,6 +19,7 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
+from rescue_des.arguments import as_scenario
 from rescue_des.city.prepared import PreparedCity
 from rescue_des.rl import episode as ep
 from rescue_des.scenario import Scenario
@@ -61,29 +62,33 @@ class RescueParallelEnv(ParallelEnv):
         rerun: str | Path | None = None,
         mcap: str | Path | None = None,
         prepared: PreparedCity | None = None,
+        render_mode: str | None = None,
     ) -> None:
-        """``police``: the police indices that are agents (all by default); the rest follow ``others``
-        (``uniform``, ``expert``, ``belbic``, ``prl``, from ``coefficients`` if given, or a policy
-        callable on their observation). ``illegal_action="wrap"`` takes a masked row modulo the
-        number of candidates instead of raising. ``rerun``/``mcap``: record every episode (every
-        decision is a ``Decision``); ``{episode}`` and ``{seed}`` in the path are filled in."""
-        self.scenario = ep.as_scenario(scenario)
-        self.cycles = ep.check_common(self.scenario, cycles, reward, max_candidates, illegal_action, others)
+        """``police``: the police indices that are agents (a sequence of distinct integers, numpy's
+        too; all by default); the rest follow ``others`` (``uniform``, ``expert``, ``belbic``,
+        ``prl``, from ``coefficients`` if given, or a policy callable on their observation).
+        ``max_candidates``: the rows K of an observation, 1..10000 (a decision has at most a few
+        hundred candidates; rows past K are cut, the worst under α = 1 first).
+        ``illegal_action="wrap"`` takes a masked row modulo the number of candidates instead of
+        raising. ``rerun``/``mcap``: record every episode (every decision is a ``Decision``) to a
+        ``.rrd``/``.mcap`` path in which ``{episode}`` and ``{seed}`` are filled in (a format spec
+        such as ``{episode:03d}`` is allowed; ``{{``/``}}`` are literal braces); checked here.
+        ``render_mode``: None only (``metadata["render_modes"]`` is empty; ``render()`` returns
+        None): to watch an episode, record it."""
+        ep.check_render_mode(render_mode, self.metadata["render_modes"])
+        self.render_mode = render_mode
+        self.scenario = as_scenario(scenario)
+        self.cycles, self.limit = ep.check_common(self.scenario, cycles, reward, max_candidates, illegal_action, others)
         self.reward_mode = reward
-        self.limit = max_candidates
         self.illegal_action = illegal_action
         self.others = others
         self.coefficients = coefficients
-        self.recording = (rerun, mcap)
+        self.recording = (ep.check_recording("rerun", rerun, ".rrd"), ep.check_recording("mcap", mcap, ".mcap"))
         self.prepared = prepared or ep.prepare(self.scenario)
         n_police = len(self.prepared.police_partition)
-        chosen = list(range(n_police)) if police is None else [int(i) for i in police]
         if n_police == 0:
             raise ValueError(f"scenario {self.scenario.name!r} has no police forces: there is no agent")
-        bad = [i for i in chosen if not 0 <= i < n_police]
-        if bad or not chosen or len(set(chosen)) != len(chosen):
-            raise ValueError(f"police must be distinct indices in 0..{n_police - 1}, not {list(police or [])!r}")
-        self.controlled = sorted(chosen)
+        self.controlled = ep.check_police_list(police, n_police)
         self.possible_agents = [f"police_{i}" for i in self.controlled]
         self._index = {name: i for name, i in zip(self.possible_agents, self.controlled, strict=True)}
         self.agents: list[str] = []
@@ -96,11 +101,25 @@ class RescueParallelEnv(ParallelEnv):
         self.episode: ep.Episode | None = None
 
     def observation_space(self, agent: str) -> spaces.Dict:
-        """The same object for an agent every call (PettingZoo asks it); one per agent."""
-        return self._obs[agent]
+        """The same object for an agent every call (PettingZoo asks it); one per agent.
+        ``UnknownAgent`` (a ``KeyError``) for an agent not in ``possible_agents``."""
+        return self._space(self._obs, agent)
 
     def action_space(self, agent: str) -> spaces.Discrete:
-        return self._action[agent]
+        """``Discrete(max_candidates)``, the same object every call; ``UnknownAgent`` as above."""
+        return self._space(self._action, agent)
+
+    def _space(self, spaces_of: dict, agent: Any):
+        try:
+            return spaces_of[agent]
+        except (KeyError, TypeError):  # TypeError: an unhashable agent
+            raise ep.UnknownAgent(
+                f"no such agent {agent!r}; the agents are {', '.join(self.possible_agents)}"
+            ) from None
+
+    def render(self) -> None:
+        """Nothing to draw (``render_mode`` is None): record an episode with ``rerun=`` to watch it."""
+        return None
 
     # ---- the episode -----------------------------------------------------------------------
     def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:

@@ -14,6 +14,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from rescue_des.arguments import as_scenario
 from rescue_des.city.prepared import PreparedCity
 from rescue_des.rl import episode as ep
 from rescue_des.scenario import Scenario
@@ -46,20 +47,22 @@ class RescuePoliceEnv(gym.Env):
         rerun: str | Path | None = None,
         mcap: str | Path | None = None,
         prepared: PreparedCity | None = None,
+        render_mode: str | None = None,
     ) -> None:
-        self.scenario = ep.as_scenario(scenario)
-        self.cycles = ep.check_common(self.scenario, cycles, reward, max_candidates, illegal_action, others)
+        """Arguments as ``RescueParallelEnv``'s, but ``police``: the index of the one police that
+        acts (an integer, numpy's too). ``render_mode``: None only (``metadata["render_modes"]``
+        is empty; ``render()`` returns None): to watch an episode, record it with ``rerun=``."""
+        ep.check_render_mode(render_mode, self.metadata["render_modes"])
+        self.render_mode = render_mode
+        self.scenario = as_scenario(scenario)
+        self.cycles, self.limit = ep.check_common(self.scenario, cycles, reward, max_candidates, illegal_action, others)
         self.reward_mode = reward
-        self.limit = max_candidates
         self.illegal_action = illegal_action
         self.others = others
         self.coefficients = coefficients
-        self.recording = (rerun, mcap)
+        self.recording = (ep.check_recording("rerun", rerun, ".rrd"), ep.check_recording("mcap", mcap, ".mcap"))
         self.prepared = prepared or ep.prepare(self.scenario)
-        n_police = len(self.prepared.police_partition)
-        if isinstance(police, bool) or not isinstance(police, int) or not 0 <= police < n_police:
-            raise ValueError(f"police must be an index in 0..{n_police - 1} (the scenario's police), not {police!r}")
-        self.police = police
+        self.police = ep.check_police_index(police, len(self.prepared.police_partition))
         self._bounds = ep.position_bounds(self.prepared)
         self.observation_space = ep.observation_space(self.limit, self.cycles, self._bounds)
         self.action_space = spaces.Discrete(self.limit)
@@ -119,6 +122,10 @@ class RescuePoliceEnv(gym.Env):
         self._done = terminated
         info = episode.info(self.police) | {"reward_prl": float(prl[self.police]), "reward_score": float(delta)}
         return episode.observation(self.police), float(total[self.police]), bool(terminated), False, info | chosen
+
+    def render(self) -> None:
+        """Nothing to draw (``render_mode`` is None): record an episode with ``rerun=`` to watch it."""
+        return None
 
     def action_masks(self) -> np.ndarray:
         """The rows that hold a candidate now (bool), for maskable learners."""
