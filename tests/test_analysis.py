@@ -9,12 +9,16 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 import pytest
-from conftest import make_tiny_city
+from conftest import assert_one_line_error, make_tiny_city
+from mcap.well_known import SchemaEncoding
+from mcap.writer import CompressionType, Writer
 
 from rescue_des import analysis, load_scenario, run
 from rescue_des.city.prepared import prepare_city
-from rescue_des.errors import RecordingError
+from rescue_des.errors import OutputError, RecordingError
 from rescue_des.police.features import FEATURE_NAMES
+from rescue_des.record import schemas
+from rescue_des.record.mcap_read import read_mcap_content
 from rescue_des.record.mcap_sink import McapSink
 from rescue_des.record.synthetic import human_kinds, synthetic_events, synthetic_meta
 from rescue_des.world import POLICE_FORCE
@@ -317,3 +321,211 @@ def test_message_table_says_why_delivered_and_dropped_need_not_add_up(rec, recor
     assert analysis.main(recorded[0], as_json=False, plots=None) == 0
     out = " ".join(capsys.readouterr().out.split())
     assert "delivered + dropped can differ from sent" in out
+
+
+# ---- bad arguments --------------------------------------------------------------------------
+
+
+def test_summarize_and_plot_take_a_path_or_say_what_they_expect(rec, recorded, tmp_path):
+    path = recorded[0]
+    assert analysis.summarize(path) == analysis.summarize(str(path)) == analysis.summarize(rec)
+    assert analysis.plot(str(path), tmp_path / "p")[0].name == "score.png"
+    for call in (analysis.summarize, lambda r: analysis.plot(r, tmp_path / "q")):
+        with pytest.raises(TypeError, match=r"expected a Recording \(from analysis.load\) or the path of a .mcap"):
+            call(None)
+        with pytest.raises(TypeError, match="got int"):
+            call(3)
+    with pytest.raises(TypeError, match=r"city: expected a City, PreparedCity or Paths .* got str"):
+        analysis.summarize(rec, city="x")
+    with pytest.raises(TypeError, match="out_dir: expected the path of a folder, got NoneType"):
+        analysis.plot(rec, None)
+    with pytest.raises(RecordingError, match=r"the city given has 14 roads, the recorded map \d+"):
+        analysis.summarize(rec, city=make_tiny_city())
+
+
+def test_plots_into_a_file_are_an_output_error(rec, recorded, tmp_path):
+    for target in (recorded[0], recorded[0] / "sub"):
+        with pytest.raises(OutputError) as info:
+            analysis.plot(rec, target)
+        message = str(info.value)
+        assert str(target) in message and "expected a folder" in message and "\n" not in message
+
+
+# ---- malformed payloads in a valid MCAP -----------------------------------------------------
+
+
+def write_mcap(path: Path, messages: dict[str, list], metadata: dict[str, str] | None = None) -> Path:
+    """An MCAP with the project's channels and schemas (as ``McapSink`` writes them), ``messages``
+    (topic -> payloads, any JSON) and, unless None, ``metadata`` as the ``rescue_des`` record."""
+    with open(path, "wb") as f:
+        w = Writer(f, compression=CompressionType.ZSTD)
+        w.start(profile="", library="test")
+        channel = {}
+        for topic in schemas.CHANNELS:
+            sid = w.register_schema(schemas.schema_name(topic), SchemaEncoding.JSONSchema, schemas.schema_bytes(topic))
+            channel[topic] = w.register_channel(topic, "json", sid)
+        if metadata is not None:
+            w.add_metadata("rescue_des", metadata)
+        for topic, payloads in messages.items():
+            for i, payload in enumerate(payloads):
+                w.add_message(channel[topic], i, json.dumps(payload).encode(), i, sequence=i)
+        w.add_metadata("rescue_des.end", {"complete": "true", "messages": "{}"})
+        w.finish()
+    return path
+
+
+@pytest.fixture(scope="module")
+def good(recorded):
+    """The recorded run's metadata record and first messages per channel (all kinds of /events)."""
+    content = read_mcap_content(recorded[0])
+    events = list({e["kind"]: e for e in content.messages["/events"]}.values())
+    messages = {t: m[:3] for t, m in content.messages.items() if t != "/events"}
+    return content.metadata["rescue_des"], {**messages, "/events": events}
+
+
+def test_a_file_written_by_the_helper_loads(good, tmp_path):
+    meta, messages = good
+    rec = analysis.load(write_mcap(tmp_path / "ok.mcap", messages, meta))
+    assert (
+        rec.decisions.num_rows == 3
+        and rec.metadata == analysis.load(write_mcap(tmp_path / "m.mcap", {}, meta)).metadata
+    )
+    analysis.summarize(rec)
+    # an /events kind this version does not know keeps its fields, whatever their types
+    odd = {"kind": "FutureKind", "time": 1.0, "cycle": 1, "agent": "someone", "detail": [1]}
+    rec = analysis.load(write_mcap(tmp_path / "odd.mcap", {"/events": [*messages["/events"], odd]}, meta))
+    assert rec.events_of("FutureKind").column("agent").to_pylist() == ["someone"]
+
+
+def _set(payload: dict, **changes) -> dict:
+    out = {**payload, **changes}
+    return {k: v for k, v in out.items() if v != "<drop>"}
+
+
+BAD_MESSAGES = {
+    "score is a list": (
+        "/score",
+        lambda m: [1, 2],
+        ["/score message 1 is a JSON array ([1, 2]), expected a JSON object"],
+    ),
+    "police x, cycle null": (
+        "/decision",
+        lambda m: {"police": "x", "cycle": None},
+        ["/decision message 1, field 'time': missing, expected a number", "cycle", "police_index"],
+    ),
+    "decision cycle null": (
+        "/decision",
+        lambda m: _set(m, cycle=None),
+        ["/decision message 1, field 'cycle': null, expected an integer"],
+    ),
+    "cycle 1.5": (
+        "/score",
+        lambda m: _set(m, cycle=1.5),
+        ["/score message 1, field 'cycle': got 1.5, expected an integer"],
+    ),
+    "score a string": (
+        "/score",
+        lambda m: _set(m, score="high"),
+        ["/score message 1, field 'score': got \"high\", expected a number"],
+    ),
+    "alpha item": (
+        "/decision",
+        lambda m: _set(m, alpha=[0.5, 0.5, "x"]),
+        ["/decision message 1, field 'alpha[2]': got \"x\", expected a number"],
+    ),
+    "police_index true": (
+        "/decision",
+        lambda m: _set(m, police_index=True),
+        ["field 'police_index': got true, expected an integer"],
+    ),
+    "status a number": (
+        "/messages",
+        lambda m: _set(m, status=5),
+        ["/messages message 1, field 'status': got 5, expected a string"],
+    ),
+    "channel missing": ("/messages", lambda m: _set(m, channel="<drop>"), ["field 'channel': missing"]),
+    "cycle 2^64": ("/messages", lambda m: _set(m, cycle=2**64), ["field 'cycle'", "expected an integer (64-bit)"]),
+    "road missing": (
+        "/events",
+        lambda m: {"kind": "RoadCleared", "time": 1.0, "cycle": 1, "agent": 3, "cleared_m2": 1.0, "remaining_m2": 0.0},
+        ["/events message", "field 'road': missing, expected an integer"],
+    ),
+    "kind a number": (
+        "/events",
+        lambda m: {"kind": 7, "time": 1.0, "cycle": 1},
+        ["field 'kind': got 7, expected a string"],
+    ),
+    "timestamp text": (
+        "/log",
+        lambda m: _set(m, timestamp="noon"),
+        ["/log message 1, field 'timestamp': got \"noon\", expected an object"],
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_MESSAGES))
+def test_a_malformed_message_is_a_recording_error(good, tmp_path, case):
+    meta, messages = good
+    topic, make, needles = BAD_MESSAGES[case]
+    mine = list(messages[topic])
+    at = 1 if topic != "/events" else len(mine)
+    mine[at:at] = [make(mine[0])]
+    path = write_mcap(tmp_path / "bad.mcap", {**messages, topic: mine}, meta)
+    with pytest.raises(RecordingError) as info:
+        analysis.load(path)
+    message = str(info.value)
+    assert message.startswith(str(path)) and "\n" not in message
+    for needle in needles:
+        assert needle in message, message
+    with pytest.raises(RecordingError):
+        analysis.main(path, as_json=True, plots=None)
+
+
+def test_a_decision_only_file_without_metadata_says_which_field(tmp_path):
+    path = write_mcap(tmp_path / "bare.mcap", {"/decision": [{"police": "x", "cycle": None}]})
+    with pytest.raises(RecordingError, match=r"bare.mcap: /decision message 0, field 'time': missing.*cycle"):
+        analysis.load(path)
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "needle"),
+    [
+        ("cycles", "abc", "key 'cycles': got \"abc\", expected a whole number"),
+        ("seed", "-3", "key 'seed': got \"-3\", expected a whole number"),
+        ("police", "99999999", "key 'police': got \"99999999\", expected a number of police at most the"),
+        ("cycle_seconds", "nan", "key 'cycle_seconds': got \"nan\", expected a number of seconds > 0"),
+        ("scenario_json", "[1", "key 'scenario_json': got \"[1\", expected the scenario as a JSON object"),
+    ],
+)
+def test_bad_metadata_is_a_recording_error(good, tmp_path, key, value, needle):
+    meta, messages = good
+    path = write_mcap(tmp_path / "meta.mcap", messages, {**meta, key: value})
+    with pytest.raises(RecordingError) as info:
+        analysis.load(path)
+    message = str(info.value)
+    assert message.startswith(str(path)) and "metadata record 'rescue_des'" in message and needle in message, message
+
+
+def test_the_cli_prints_a_malformed_message_as_one_line(good, cli, tmp_path):
+    meta, messages = good
+    path = write_mcap(tmp_path / "bad.mcap", {**messages, "/score": [[1, 2]]}, meta)
+    assert_one_line_error(cli("analyze", str(path)), "bad.mcap", "/score message 0 is a JSON array", "expected")
+    assert_one_line_error(cli("analyze", str(path), "--json"), "/score message 0")
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "mkfifo"), reason="needs named pipes")
+def test_a_pipe_as_a_recording_is_refused_without_hanging(tmp_path):
+    """In a child process with a timeout: before the check, opening the pipe blocked for ever."""
+    import os
+    import subprocess
+    import sys
+
+    os.mkfifo(tmp_path / "fifo.mcap")
+    proc = subprocess.run(
+        [sys.executable, "-m", "rescue_des", "analyze", "fifo.mcap"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=tmp_path,
+    )
+    assert proc.returncode == 2 and "not a regular file" in proc.stderr and "Traceback" not in proc.stderr

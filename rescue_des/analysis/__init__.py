@@ -36,6 +36,13 @@ has its typed columns; fields a schema does not know are inferred.
 ``partial`` is True when the file is cut short (no footer, or a damaged record), has no
 ``rescue_des.end`` metadata record, or that record says the run did not complete; then
 ``last_cycle`` says how far the recording goes.
+
+``summarize`` and ``plot`` also take the path of a recording (they load it). Bad input is one
+line: ``load`` raises ``RecordingError`` naming the file and, for a message of the wrong shape,
+the channel, the message's index in it (from 0), the field and what was expected (see
+``checks``: every message a JSON object, each field of its schema's type, the fields the summary
+reads present), or the metadata key; ``plot`` raises ``OutputError`` when its folder is a file;
+an argument of the wrong type is a ``TypeError`` saying what is expected.
 """
 
 from rescue_des.analysis.plots import plot

@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import math
+import os
 from collections import Counter
 from pathlib import Path
 
 import numpy as np
 
-from rescue_des.analysis.recording import MESSAGE_STATUSES, Recording
+from rescue_des.analysis.recording import MESSAGE_STATUSES, Recording, as_recording
 from rescue_des.analysis.summary import column_values, message_summary, police_ids
-from rescue_des.atomic import save_figure
+from rescue_des.atomic import check_output_folder, save_figure
 from rescue_des.police.features import FEATURE_NAMES
 
 FEATURE_COLORS = ("#1f77b4", "#ff7f0e", "#d62728", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf")
@@ -222,10 +223,14 @@ def _plot_decisions(rec: Recording, path: Path) -> Path:
     return _save(fig, ax, rec, "Decisions per police, by reason", path)
 
 
-def plot(rec: Recording, out_dir: str | Path) -> list[Path]:
-    """Write score.png, alpha.png, messages.png, decisions.png into ``out_dir``; their paths."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+def plot(rec: Recording | str | Path, out_dir: str | Path) -> list[Path]:
+    """Write score.png, alpha.png, messages.png, decisions.png into ``out_dir`` (made if need be);
+    their paths. ``rec`` is a ``Recording`` or the path of one. ``OutputError`` when ``out_dir``
+    is a file (or under one) or cannot be written; ``TypeError`` when an argument is neither."""
+    rec = as_recording(rec, "plot")
+    if not isinstance(out_dir, str | os.PathLike):
+        raise TypeError(f"plot: out_dir: expected the path of a folder, got {type(out_dir).__name__}")
+    out = check_output_folder(out_dir, "plot folder")
     return [
         _plot_score(rec, out / "score.png"),
         _plot_alpha(rec, out / "alpha.png"),

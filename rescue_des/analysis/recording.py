@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -11,6 +13,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 
+from rescue_des.analysis import checks
 from rescue_des.errors import RecordingError, RescueDesError
 from rescue_des.police.features import FEATURE_NAMES
 from rescue_des.record import schemas
@@ -82,16 +85,67 @@ def _column(values: list, typ: pa.DataType | str | None) -> pa.Array:
     return pa.array([_json_text(v) for v in values], type=pa.string())
 
 
-def _table(rows: list[dict], columns: dict[str, pa.DataType | None], drop: tuple[str, ...] = ()) -> pa.Table:
+def _table(
+    rows: list[dict],
+    columns: dict[str, pa.DataType | None],
+    topic: str,
+    drop: tuple[str, ...] = (),
+    props: dict[str, dict] | None = None,
+    extras: bool = True,
+) -> pa.Table:
+    """The rows of one channel as a table; ``checks.BadMessage`` on the first message whose shape is
+    wrong (not an object, a field of the wrong type, a required field missing)."""
+    if props is None:
+        props = schemas.CHANNELS[topic].get("properties", {})
     names = [n for n in columns if n not in drop]
     extra: dict[str, None] = {}
-    for row in rows:
-        for k in row:
-            if k not in columns and k not in drop:
-                extra[k] = None
-    data = {n: _column([r.get(n) for r in rows], columns[n]) for n in names}
+    for i, row in enumerate(rows):
+        if type(row) is not dict:
+            raise checks.not_an_object(topic, i, row)
+        if extras:
+            for k in row:
+                if k not in columns and k not in drop:
+                    extra[k] = None
+    required = checks.REQUIRED.get(topic, ())
+    scanned = False
+    data = {}
+    for n in names:
+        values = [r.get(n) for r in rows]
+        typ = columns[n]
+        if typ is not None:
+            arr = checks.fast_column(values, typ)
+            ok = arr is not None and not (n in required and arr.null_count)
+        else:  # an object, or a field of several types in /events: checked in Python (few of them)
+            arr = None
+            ok = all(
+                v is None or checks.bad_value(v, _prop(topic, props, n, r)) is None
+                for v, r in zip(values, rows, strict=True)
+            )
+        if not ok and not scanned:
+            problem = checks.first_problem(rows, topic, props)
+            if problem is not None:
+                raise problem
+            scanned = True  # only an unknown /events kind's field does not fit: kept as before
+        data[n] = arr if ok and arr is not None else _column(values, typ)
+    if topic == "/events" and not scanned:
+        kind = data["kind"]
+        missing = any(
+            pc.any(pc.and_(pc.equal(kind, k), pc.is_null(data[f]))).as_py()
+            for k, fields in checks.KIND_REQUIRED.items()
+            for f in fields
+        )
+        if missing:
+            problem = checks.first_problem(rows, topic, props)
+            if problem is not None:
+                raise problem
     data.update({n: _column([r.get(n) for r in rows], "infer") for n in extra})
     return pa.table(data)
+
+
+def _prop(topic: str, props: dict[str, dict], name: str, row: dict) -> dict:
+    if topic == "/events":
+        return checks.event_props(row)[0].get(name, {})
+    return props.get(name, {})
 
 
 def _with(table: pa.Table, name: str, values: list, typ: pa.DataType | str) -> pa.Table:
@@ -106,7 +160,7 @@ def _flat_alpha(table: pa.Table, rows: list[dict], key: str, prefix: str) -> pa.
 
 
 def _decisions_table(rows: list[dict]) -> pa.Table:
-    table = _table(rows, _schema_columns(schemas.DECISION), drop=("kind",))
+    table = _table(rows, _schema_columns(schemas.DECISION), "/decision", drop=("kind",))
     table = _flat_alpha(table, rows, "alpha", "alpha_")
     chosen = []
     for r in rows:
@@ -119,7 +173,7 @@ def _decisions_table(rows: list[dict]) -> pa.Table:
 
 
 def _coefficients_table(rows: list[dict]) -> pa.Table:
-    table = _table(rows, _schema_columns(schemas.COEFFICIENTS), drop=("kind",))
+    table = _table(rows, _schema_columns(schemas.COEFFICIENTS), "/coefficients", drop=("kind",))
     table = _flat_alpha(table, rows, "alpha_before", "alpha_before_")
     table = _flat_alpha(table, rows, "alpha_after", "alpha_after_")
     keys = list(dict.fromkeys(k for r in rows for k in (r.get("signals") or {})))
@@ -128,32 +182,52 @@ def _coefficients_table(rows: list[dict]) -> pa.Table:
     return table
 
 
+LOG_COLUMNS = {
+    "timestamp": None,
+    "level": pa.int64(),
+    "message": pa.string(),
+    "name": pa.string(),
+    "file": pa.string(),
+    "line": pa.int64(),
+}
+LOG_PROPS = {
+    "timestamp": {"type": "object"},
+    "level": {"type": "integer"},
+    **{k: v for k, v in schemas.FOXGLOVE_LOG["properties"].items() if k not in ("timestamp", "level")},
+}
+
+
 def _log_table(rows: list[dict], epoch_ns: int) -> pa.Table:
-    stamps = [
-        None
-        if not isinstance(r.get("timestamp"), dict)
-        else r["timestamp"]["sec"] * 1_000_000_000 + r["timestamp"]["nsec"]
-        for r in rows
-    ]
-    levels = [r.get("level") for r in rows]
+    base = _table(rows, LOG_COLUMNS, "/log", drop=("timestamp",), props=LOG_PROPS, extras=False)
+    stamps = []
+    for i, r in enumerate(rows):
+        ts = r.get("timestamp")
+        if ts is None:
+            stamps.append(None)
+        elif (
+            type(ts) is dict
+            and type(ts.get("sec")) is int
+            and type(ts.get("nsec")) is int
+            and ts["sec"] >= 0
+            and ts["nsec"] >= 0
+        ):
+            stamps.append(ts["sec"] * 1_000_000_000 + ts["nsec"])
+        else:
+            raise checks.BadMessage(
+                f"/log message {i}, field 'timestamp': got {checks.show(ts)}, "
+                "expected an object with integers sec and nsec ≥ 0"
+            )
+    levels = base.column("level").to_pylist()
     return pa.table(
         {
             "log_time_ns": _column(stamps, pa.int64()),
             "time": _column([None if s is None else (s - epoch_ns) / 1e9 for s in stamps], pa.float64()),
-            "level": _column(levels, pa.int64()),
+            "level": base.column("level"),
             "level_name": _column(
                 [LOG_LEVELS[v] if isinstance(v, int) and 0 <= v < len(LOG_LEVELS) else None for v in levels],
                 pa.string(),
             ),
-            **{
-                k: _column([r.get(k) for r in rows], typ)
-                for k, typ in (
-                    ("message", pa.string()),
-                    ("name", pa.string()),
-                    ("file", pa.string()),
-                    ("line", pa.int64()),
-                )
-            },
+            **{k: base.column(k) for k in ("message", "name", "file", "line")},
         }
     )
 
@@ -255,28 +329,45 @@ def _road_path_from_metadata(metadata: dict, folder: Path) -> np.ndarray | bool:
     return False
 
 
+MAX_POLICE = 1_000_000  # the summary lists every police the metadata counts
+
+
 def _metadata(raw: dict[str, str]) -> dict[str, Any]:
+    """The ``rescue_des`` record with its numbers parsed; ``checks.BadMessage`` on a value that is not one."""
     out: dict[str, Any] = {}
+
+    def bad(key: str, value: str, want: str) -> checks.BadMessage:
+        return checks.BadMessage(
+            f"metadata record 'rescue_des', key '{key}': got {checks.show(value)}, expected {want}"
+        )
+
     for k, v in raw.items():
         if k in INT_METADATA:
+            if not (v.isascii() and v.isdigit() and int(v) < 2**63):
+                raise bad(k, v, "a whole number from 0 to 2^63-1 (as text)")
+            out[k] = int(v)
+        elif k == "cycle_seconds":
             try:
-                out[k] = int(v)
-                continue
+                seconds = float(v)
             except ValueError:
-                pass
-        if k == "cycle_seconds":
+                seconds = math.nan
+            if not (math.isfinite(seconds) and seconds > 0):
+                raise bad(k, v, "a number of seconds > 0 (as text)")
+            out[k] = seconds
+        elif k == "scenario_json":
             try:
-                out[k] = float(v)
-                continue
-            except ValueError:
-                pass
-        if k == "scenario_json":
-            try:
-                out["scenario_config"] = json.loads(v)
-                continue
-            except ValueError:
-                pass
-        out[k] = v
+                config = json.loads(v)
+            except (ValueError, RecursionError):
+                config = v
+            if config is not None and not isinstance(config, dict):
+                raise bad(k, v, "the scenario as a JSON object")
+            out["scenario_config"] = config
+        else:
+            out[k] = v
+    police, limit = out.get("police"), min(out.get("humans", MAX_POLICE), MAX_POLICE)
+    if police is not None and police > limit:
+        where = f"at most the {limit} humans of the recording" if limit < MAX_POLICE else f"at most {MAX_POLICE}"
+        raise bad("police", raw["police"], f"a number of police {where}")
     return out
 
 
@@ -286,6 +377,8 @@ def _check_file(path: Path) -> None:
         raise RecordingError(f"recording not found ({expected})", path=path)
     if path.is_dir():
         raise RecordingError(f"is a folder ({expected})", path=path)
+    if not path.is_file():  # a pipe blocks at open, a device never ends
+        raise RecordingError(f"is not a regular file (a device or a pipe; {expected})", path=path)
     with open(path, "rb") as f:
         head = f.read(len(MCAP_MAGIC))
     if not head:
@@ -294,16 +387,43 @@ def _check_file(path: Path) -> None:
         raise RecordingError(f"not an MCAP file: it does not start with the MCAP magic bytes ({expected})", path=path)
 
 
+def _type_name(x: Any) -> str:
+    return "None" if x is None else type(x).__name__
+
+
+def as_recording(rec: Recording | str | os.PathLike, caller: str) -> Recording:
+    """``rec`` itself, or the recording at that path (``load``); ``TypeError`` for anything else."""
+    if isinstance(rec, Recording):
+        return rec
+    if isinstance(rec, str | os.PathLike):
+        return load(rec)
+    raise TypeError(
+        f"{caller}: expected a Recording (from analysis.load) or the path of a .mcap recording, got {_type_name(rec)}"
+    )
+
+
 def load(path: str | Path) -> Recording:
-    """Read a recording; a truncated one (killed run) gives the prefix it holds and ``partial=True``."""
+    """Read a recording; a truncated one (killed run) gives the prefix it holds and ``partial=True``.
+
+    ``RecordingError`` (one line naming the file) for a file that is missing, not an MCAP, not a
+    rescue_des recording, or holds a message of the wrong shape: not a JSON object, a field of
+    the wrong type, a field the analysis needs missing (it names the channel, the message's index
+    in it from 0, the field and what was expected); or metadata that is not what the run writes.
+    """
     from rescue_des.record.mcap_read import read_mcap_content
 
+    if not isinstance(path, str | os.PathLike):
+        raise TypeError(f"load: expected the path of a .mcap recording, got {_type_name(path)}")
     path = Path(path)
     _check_file(path)
     try:
         content = read_mcap_content(path)
     except OSError as exc:
         raise RecordingError(f"cannot read: {exc.strerror or exc}", path=path) from None
+    except RecursionError:
+        raise RecordingError(
+            "a message is JSON nested too deeply to read; expected a .mcap written by rescue-des run", path=path
+        ) from None
     except (KeyError, IndexError, TypeError, AttributeError) as exc:  # a damaged record read_mcap does not catch
         raise RecordingError(
             f"damaged MCAP ({type(exc).__name__}: {exc}); expected a .mcap written by rescue-des run", path=path
@@ -316,18 +436,26 @@ def load(path: str | Path) -> Recording:
         raise RecordingError(
             f"not a rescue_des recording: {what} (expected a .mcap written by rescue-des run)", path=path
         )
-    metadata = _metadata(content.metadata.get("rescue_des", {}))
-    end = content.metadata.get("rescue_des.end")
     msgs = content.messages
-    epoch = metadata.get("epoch_ns", EPOCH_NS)
+    try:
+        metadata = _metadata(content.metadata.get("rescue_des", {}))
+        epoch = metadata.get("epoch_ns", EPOCH_NS)
+        tables = {
+            "decisions": _decisions_table(msgs.get("/decision", [])),
+            "coefficients": _coefficients_table(msgs.get("/coefficients", [])),
+            "score": _table(msgs.get("/score", []), _schema_columns(schemas.SCORE), "/score", drop=("kind",)),
+            "events": _table(msgs.get("/events", []), _event_columns(), "/events"),
+            "messages": _table(
+                msgs.get("/messages", []), _schema_columns(schemas.MESSAGE), "/messages", drop=("kind",)
+            ),
+            "log": _log_table(msgs.get("/log", []), epoch),
+        }
+    except checks.BadMessage as exc:
+        raise RecordingError(str(exc), path=path) from None
+    end = content.metadata.get("rescue_des.end")
     rec = Recording(
         path=path,
-        decisions=_decisions_table(msgs.get("/decision", [])),
-        coefficients=_coefficients_table(msgs.get("/coefficients", [])),
-        score=_table(msgs.get("/score", []), _schema_columns(schemas.SCORE), drop=("kind",)),
-        events=_table(msgs.get("/events", []), _event_columns()),
-        messages=_table(msgs.get("/messages", []), _schema_columns(schemas.MESSAGE), drop=("kind",)),
-        log=_log_table(msgs.get("/log", []), epoch if isinstance(epoch, int) else EPOCH_NS),
+        **tables,
         metadata=metadata,
         partial=bool(content.partial or end is None or end.get("complete") != "true"),
         end=dict(end) if end is not None else None,

@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import math
 from collections import Counter, defaultdict
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 
-from rescue_des.analysis.recording import MESSAGE_STATUSES, SCORE_COLUMNS, Recording
+from rescue_des.analysis.recording import MESSAGE_STATUSES, SCORE_COLUMNS, Recording, as_recording
+from rescue_des.errors import RecordingError
 from rescue_des.police.features import FEATURE_NAMES
 
 
@@ -151,8 +153,10 @@ def message_summary(rec: Recording) -> dict[str, dict]:
     return out
 
 
-def summarize(rec: Recording, city: Any = None) -> dict:
-    """The figures of one recording as a JSON-ready dict (what ``--json`` prints).
+def summarize(rec: Recording | str | Path, city: Any = None) -> dict:
+    """The figures of one recording (a ``Recording`` or the path of one) as a JSON-ready dict (what
+    ``--json`` prints). ``TypeError`` when ``rec`` or ``city`` is neither of what they may be;
+    ``RecordingError`` when ``city`` has not as many roads as the recorded map.
 
     Per police (``police``, a list by police index):
 
@@ -182,7 +186,8 @@ def summarize(rec: Recording, city: Any = None) -> dict:
     ``score``: the curve as columns ``cycle, score, score_rsl21, civilians_alive``; ``final``: its
     last row. ``rows``: rows per table.
     """
-    road_path = _road_path_of(city) if city is not None else rec.road_path()
+    rec = as_recording(rec, "summarize")
+    road_path = _road_path_of(city, rec) if city is not None else rec.road_path()
     score = {c: [_num(v) for v in rec.score.column(c).to_pylist()] for c in SCORE_COLUMNS}
     final = {c: score[c][-1] for c in SCORE_COLUMNS} if rec.score.num_rows else None
     police = _police_summary(rec, road_path)
@@ -217,11 +222,29 @@ def summarize(rec: Recording, city: Any = None) -> dict:
     }
 
 
-def _road_path_of(city: Any) -> np.ndarray:
+def _road_path_of(city: Any, rec: Recording) -> np.ndarray:
+    """The road -> path map of a City, PreparedCity or Paths (anything with their attributes)."""
     if hasattr(city, "road_path"):  # Paths
-        return np.asarray(city.road_path)
-    if hasattr(city, "paths"):  # PreparedCity
-        return np.asarray(city.paths.road_path)
-    from rescue_des.city.paths import build_paths
+        road_path = city.road_path
+    elif hasattr(getattr(city, "paths", None), "road_path"):  # PreparedCity
+        road_path = city.paths.road_path
+    elif all(hasattr(city, a) for a in ("n_nodes", "road_head", "road_tail")):  # City
+        from rescue_des.city.paths import build_paths
 
-    return build_paths(city.n_nodes, city.road_head, city.road_tail).road_path
+        road_path = build_paths(city.n_nodes, city.road_head, city.road_tail).road_path
+    else:
+        road_path = None
+    road_path = None if road_path is None else np.asarray(road_path)
+    if road_path is None or road_path.ndim != 1 or not np.issubdtype(road_path.dtype, np.integer):
+        raise TypeError(
+            "summarize: city: expected a City, PreparedCity or Paths of the recorded map "
+            f"(or None: rebuilt from the recording's scenario), got {type(city).__name__}"
+        )
+    roads = rec.metadata.get("roads")
+    if roads is not None and len(road_path) != roads:
+        raise RecordingError(
+            f"summarize: the city given has {len(road_path)} roads, the recorded map {roads} "
+            "(metadata 'roads'); expected the city of the run",
+            path=rec.path,
+        )
+    return road_path
