@@ -21,7 +21,7 @@ from rescue_des import events as ev
 from rescue_des import score as scoring
 from rescue_des.agents.world_api import AgentWorldAPI
 from rescue_des.arguments import check_run, checked_coefficients
-from rescue_des.city.cache import prepared_city
+from rescue_des.city.cache import check_prepared_for, prepared_city
 from rescue_des.city.prepared import PreparedCity
 from rescue_des.comms import Comms
 from rescue_des.hazards import collapse, fire, injury
@@ -79,6 +79,8 @@ class Simulation(AgentWorldAPI, RewardAccounting, ScriptRunner, ScoreSampler):
             raise TypeError(
                 f"prepared must be a PreparedCity (city.cache.prepared_city) or None, not {type(prepared).__name__}"
             )
+        if prepared is not None:
+            check_prepared_for(prepared, scenario)
         self._ran = False
         self.scenario = scenario
         self.seed = scenario.run.seed if seed is None else int(seed)

@@ -81,3 +81,13 @@ def test_a_simulation_runs_once(scenario):
 def test_parse_scenario_takes_a_dict(data):
     with pytest.raises(TypeError, match="dict of scenario keys"):
         parse_scenario(data)
+
+
+def test_a_prepared_city_of_another_map_is_refused(scenario):
+    """It ran the default scenario on the GML test map and reported it as the default."""
+    from rescue_des.city.cache import prepared_city
+
+    other = prepared_city(scenario.with_changes(**{"population.civilians": 5}))
+    with pytest.raises(ValueError, match="another map or population"):
+        run(scenario, seed=1, cycles=3, prepared=other)
+    assert run(scenario, seed=1, cycles=3, prepared=prepared_city(scenario)).cycles == 3

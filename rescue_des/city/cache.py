@@ -68,6 +68,22 @@ def _signature(folder: Path):
             )
 
 
+#: the memo key under which a prepared city made here keeps the ``city_key`` it was made for
+MADE_FOR = ("city_key",)
+
+
+def check_prepared_for(prepared: PreparedCity, scenario: Scenario) -> None:
+    """A prepared city made here for another scenario's map or population is refused (a run
+    would report one scenario and simulate another); one made elsewhere is taken as it is."""
+    made_for = prepared._memo.get(MADE_FOR)
+    if made_for is not None and made_for != city_key(scenario):
+        raise ValueError(
+            f"prepared was made for another map or population ({prepared.city.name!r}, "
+            f"{prepared.city.n_buildings} buildings) than scenario {scenario.name!r}'s: "
+            "pass prepared_city(scenario), or no prepared"
+        )
+
+
 def prepared_city(scenario: Scenario) -> PreparedCity:
     """The scenario's prepared city: the kept one when this process made it before, else a new
     one (loaded, prepared and kept, the least recently used beyond ``KEPT_CITIES`` let go)."""
@@ -83,6 +99,7 @@ def prepared_city(scenario: Scenario) -> PreparedCity:
         from rescue_des.city.load import load_city
 
         prepared = prepare_city(load_city(scenario), scenario.police.free_police, seed=scenario.map.generate.seed)
+        prepared.memo(MADE_FOR, lambda: key)  # what it was made for: a run handed it checks it is its own
         prepared.make_read_only()
         with _lock:
             _kept[key] = prepared
