@@ -144,6 +144,21 @@ def test_gisini_older_layout_gives_the_same_population(written):
     assert len(before.civilians) and len(before.fire_brigades)
 
 
+def test_gisini_as_rcrs_mapfiles_writes_it(written):
+    """Moving objects on a road carry the metres along it; important buildings have lines of
+    their own (RCRS's MapFiles.writeGISMovingObjects / writeGISImportantBuildings)."""
+    city = load_legacy(written)
+    gis = written / "gisini.txt"
+    text = gis.read_text()
+    road = int(city.road_ids[0])
+    building = int(city.building_ids[0])
+    gis.write_text(text + f"FireBrigade={road},12\n# Important buildings\nImportantBuilding {building}=3\n")
+    after = load_legacy(written).population
+    assert len(after.fire_brigades) == len(city.population.fire_brigades) + 1
+    assert after.fire_brigades[-1] == city.road_head[0]
+    assert np.array_equal(after.civilians, city.population.civilians)
+
+
 def test_gisini_older_layout_counts_must_add_up(written):
     gis = written / "gisini.txt"
     text = _old_layout(gis.read_text())

@@ -166,13 +166,17 @@ def read_buildings(path: Path) -> dict[str, object]:
 
 _INDEXED = re.compile(r"([A-Za-z]+?)(\d+)")
 _INT = re.compile(r"-?\d+")
+_POSITION = re.compile(r"(-?\d+)\s*(?:,\s*-?\d+)?")  # id, or a road and the metres along it
+_IMPORTANT = re.compile(r"ImportantBuilding\s+-?\d+")  # RCRS's MapFiles: "ImportantBuilding <id>=<importance>"
 
 
 def read_gisini(path: Path) -> list[tuple[int, str, int]]:
     """(line number, kind, id) for every object of ``gisini.txt``, in the file's order.
 
-    Two layouts are read. The 2006 maps' ``Kind=id``; and the older one that RCRS's scenario
-    maker still writes with ``--oldgis``: sections ``[MotionLessObject]``, ``[MovingObject]``,
+    Two layouts are read. The 2006 maps' ``Kind=id`` (a moving object's ``Kind=road,metres`` when
+    it starts on a road, and ``ImportantBuilding <id>=<importance>`` lines, as RCRS's MapFiles
+    writes them; importance is not modelled, so those are skipped); and the older one that RCRS's
+    scenario maker still writes with ``--oldgis``: sections ``[MotionLessObject]``, ``[MovingObject]``,
     ``[Fires]``, counts ``KindNum=N`` and objects ``Kind<i>=0,0,id,…`` (the third field is the
     building, or a moving object's position). A key of neither layout is an error: a typo such
     as ``FireBrigde=`` must not silently leave the map without its brigades."""
@@ -188,9 +192,14 @@ def read_gisini(path: Path) -> list[tuple[int, str, int]]:
             raise MapFormatError(f"line {lineno}: expected Kind=id, got {line[:40]!r}", path=path)
         key, _, value = (part.strip() for part in line.partition("="))
         if key in GISINI_KINDS:
-            if not _INT.fullmatch(value):
+            position = _POSITION.fullmatch(value)
+            if not position:
                 raise MapFormatError(f"line {lineno}: {key}= expects an integer id, got {value!r}", path=path)
-            out.append((lineno, key, int(value)))
+            out.append((lineno, key, int(position.group(1))))
+            continue
+        if _IMPORTANT.fullmatch(key):
+            if not _INT.fullmatch(value):
+                raise MapFormatError(f"line {lineno}: {key}= expects an integer importance, got {value!r}", path=path)
             continue
         if key.endswith("Num") and key[:-3] in GISINI_KINDS:
             if not _INT.fullmatch(value) or int(value) < 0:
