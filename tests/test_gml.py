@@ -319,7 +319,7 @@ def test_bad_coordinate(tmp_path: Path) -> None:
     assert "map.gml" in msg and "node 7" in msg and "10,abc" in msg
 
 
-@pytest.mark.parametrize("xy", ["1e308,43.160", "10,-1e160", "1e8,0"])
+@pytest.mark.parametrize("xy", ["1e308,43.160", "10,-1e160", "1e10,0"])
 def test_a_coordinate_beyond_any_city_is_an_error(tmp_path: Path, xy: str) -> None:
     """Huge but finite coordinates overflowed the areas (a segfault in numpy) or the partition."""
     nodes = dict(TINY_NODES)

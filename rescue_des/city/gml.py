@@ -79,8 +79,8 @@ from rescue_des.city.model import City, Population
 from rescue_des.errors import MapFormatError, read_input
 
 RCR = "urn:roborescue:map:gml"
-#: no city is wider than this (metres): beyond, areas and distances lose all precision or overflow
-MAX_COORDINATE_M = 1e7
+#: coordinates beyond this (metres; UTM northings reach 1e7) are broken data: areas and distances overflow
+MAX_COORDINATE_M = 1e9
 GML = "http://www.opengis.net/gml"
 XLINK = "http://www.w3.org/1999/xlink"
 SCENARIO = "urn:roborescue:map:scenario"
