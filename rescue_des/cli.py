@@ -355,6 +355,10 @@ def reproduce_cmd(
         _bounded("--landscape-seeds", landscape_seeds, 2, 1000)
     if resume and force:
         raise UsageError("--resume and --force: give one (continue the chains in --out, or replace them)")
+    if paper == "belbic" and scenario and len(scenario) > 1:
+        raise UsageError("--scenario: belbic takes one scenario")
+    for file in scenario or []:  # a scenario that cannot be read is refused before --out is made
+        scenario_for(file)
     folder = check_output_folder(out or Path("out") / paper, "--out")
     _reach_scheduler(scheduler)  # before --force deletes anything
     kw = dict(
@@ -367,8 +371,6 @@ def reproduce_cmd(
         landscape_seeds=landscape_seeds,
     )
     if paper == "belbic":
-        if scenario and len(scenario) > 1:
-            raise UsageError("--scenario: belbic takes one scenario")
         table = reproduce_belbic(folder, scenario[0] if scenario else None, runs or 10, **kw)
     else:
         table = reproduce_prl(folder, scenario or None, runs or 15, **kw)

@@ -306,3 +306,8 @@ def test_a_pipe_given_as_an_input_file_is_refused_without_hanging(tmp_path):
             [sys.executable, "-m", "rescue_des", *args], capture_output=True, text=True, timeout=60, cwd=tmp_path
         )
         assert_one_line_error(proc, needle, "not a regular file")
+
+
+def test_reproduce_with_a_missing_scenario_makes_no_out_folder(cli, tmp_path):
+    assert_one_line_error(cli("reproduce", "belbic", "--scenario", "nothere.toml", "--out", "rp"), "nothere.toml")
+    assert not (tmp_path / "rp").exists()
