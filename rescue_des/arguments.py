@@ -13,17 +13,22 @@ import numpy as np
 
 from rescue_des.errors import CoefficientsError
 from rescue_des.json_input import is_finite, shown
+from rescue_des.police.coefficients import LEARNING
 from rescue_des.police.features import N_FEATURES
 from rescue_des.scenario import MAX_CYCLES, MAX_SEED, Scenario, load_scenario
 
 RESPONDERS = ("all", "none")
 POLICE_MODES = ("uniform", "expert", "fixed", "belbic", "prl", "none")
-LEARNING = ("belbic", "prl")
+
+
+def is_int(value: Any) -> bool:
+    """An integer, Python's or numpy's, and not a bool."""
+    return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
 
 
 def whole_number(name: str, value: Any, low: int, high: int) -> int:
     """``value`` as an int in ``low..high`` (numpy integers too, never a bool, float or string)."""
-    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+    if not is_int(value):
         raise TypeError(f"{name} must be a whole number from {low} to {high}, not {shown(value)}")
     if not low <= int(value) <= high:
         raise ValueError(f"{name} must be from {low} to {high}, not {shown(int(value))}")

@@ -18,13 +18,12 @@ import numpy as np
 
 from rescue_des.atomic import write_json_atomic
 from rescue_des.errors import Interrupted, OutputError, UsageError
-from rescue_des.json_input import is_finite, loads, shown
+from rescue_des.json_input import MAX_FIGURE, is_figure, loads, shown
+from rescue_des.police.coefficients import LEARNING
 from rescue_des.police.features import N_FEATURES
 from rescue_des.scenario import Scenario
 from rescue_des.seeding import chain_seed
 
-LEARNING = ("belbic", "prl")
-MAX_FIGURE = 1e12  # a run's score or count read back from a file: far beyond any run's, far below overflow
 # what resuming a chain reads of each of its rows (the table, the plots, the next run's store)
 ROW_COUNTS = ("civilians_alive", "burnt_buildings", "decisions", "coefficient_updates")
 
@@ -108,15 +107,6 @@ def _chain_files(out: Path) -> list[Path]:
     """What a chain leaves in its folder (and what ``--force`` removes)."""
     files = [out / "results.json", *sorted(out.glob("coefficients/run-*.json"))]
     return files + sorted(out.glob("recordings/run-*.rrd")) + sorted(out.glob("recordings/run-*.mcap"))
-
-
-def is_figure(value, whole: bool = False) -> bool:
-    """A number (not a bool) from -MAX_FIGURE to MAX_FIGURE; with ``whole``, an integer from 0."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        return False
-    if isinstance(value, float) and (whole or not is_finite(value)):
-        return False
-    return (0 if whole else -MAX_FIGURE) <= value <= MAX_FIGURE  # exact for ints of any size
 
 
 _AGAIN = "; mend that key, or use --force to replace the chain"

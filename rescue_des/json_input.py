@@ -17,6 +17,9 @@ from typing import Any
 
 from rescue_des.errors import RescueDesError
 
+#: a JSON input of ours (a store, an α file) is a few KB: a file this big is not one
+MAX_JSON_BYTES = 64 * 2**20
+
 
 class LongInt(float):
     """A JSON integer too long for Python to read: kept as ±inf, so that a check for a finite
@@ -70,6 +73,19 @@ def is_finite(x: Any) -> bool:
         return math.isfinite(x)
     except OverflowError:
         return False
+
+
+#: a run's score or count read back from a file is at most this: far beyond any run's, far below overflow
+MAX_FIGURE = 1e12
+
+
+def is_figure(value, whole: bool = False) -> bool:
+    """A number (not a bool) from -MAX_FIGURE to MAX_FIGURE; with ``whole``, an integer from 0."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return False
+    if isinstance(value, float) and (whole or not is_finite(value)):
+        return False
+    return (0 if whole else -MAX_FIGURE) <= value <= MAX_FIGURE  # exact for ints of any size
 
 
 def shown(value: Any) -> str:

@@ -30,7 +30,6 @@ import errno
 import json
 import math
 import os
-import stat
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,9 +37,8 @@ from pathlib import Path
 import numpy as np
 
 from rescue_des.atomic import save_figure, write_json_atomic, write_text_atomic
-from rescue_des.errors import OutputError, RescueDesError
-from rescue_des.experiments import MAX_FIGURE, is_figure
-from rescue_des.json_input import loads, read_json, shown
+from rescue_des.errors import OutputError, RescueDesError, read_input
+from rescue_des.json_input import MAX_FIGURE, MAX_JSON_BYTES, is_figure, loads, read_json, shown
 from rescue_des.police.features import FEATURE_NAMES, N_FEATURES
 from rescue_des.police.learners.fixed import EXPERT_ALPHA
 from rescue_des.scenario import Scenario
@@ -134,10 +132,8 @@ def default_family() -> list[Row]:
 def read_alpha_file(path: str | Path) -> list[Row]:
     """Rows from a JSON list of ``{"name": ..., "alpha": [8 numbers]}`` (0 <= α <= ``MAX_ALPHA``,
     not all 0)."""
-    from rescue_des.errors import read_input
-
     path = Path(path)
-    raw = read_input(path, RescueDesError, max_bytes=64 * 2**20)  # an α file is a few KB
+    raw = read_input(path, RescueDesError, max_bytes=MAX_JSON_BYTES)
     data = read_json(raw, RescueDesError, path, 'expected a list of {"name": ..., "alpha": [8 numbers]}')
     if not isinstance(data, list) or not data:
         raise RescueDesError('expected a non-empty JSON list of {"name": ..., "alpha": [8 numbers]}', path=path)
@@ -404,19 +400,8 @@ def check_landscape_folder(out: str | Path, *, resume: bool, force: bool) -> Non
 
 def _log_bytes(log: Path) -> bytes:
     """The bytes of a run log (none if it is missing); a folder, a device or a pipe is refused
-    before reading (a device such as /dev/zero never ends)."""
-    again = "expected the landscape's run log; use --force to replace it"
-    try:
-        mode = log.stat().st_mode
-        if stat.S_ISDIR(mode):
-            raise OutputError(f"is a folder, {again}", path=log)
-        if not stat.S_ISREG(mode):
-            raise OutputError(f"is not a regular file (a device or a pipe), {again}", path=log)
-        return log.read_bytes()
-    except FileNotFoundError:
-        return b""
-    except OSError as exc:
-        raise OutputError(f"cannot read ({exc.strerror}); {again}", path=log) from None
+    before reading (``read_input``: a device such as /dev/zero never ends)."""
+    return read_input(log, OutputError) if log.exists() else b""
 
 
 def read_runs(log: str | Path) -> tuple[dict[str, dict], int]:

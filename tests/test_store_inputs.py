@@ -3,7 +3,7 @@
 Each gives one line naming the file and the key (or what is wrong with the file) and exit code 2,
 never a traceback: learner state is checked field by field as ``load`` reads it back (1), JSON
 nested too deeply or with integers too long or too large for a float (2), and a device, or a file
-over ``MAX_STORE_BYTES``, is refused before it is read (3).
+over ``json_input.MAX_JSON_BYTES``, is refused before it is read (3).
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from rescue_des.police.learners.belbic import Belbic
 from rescue_des.police.learners.prl import Prl
 from tests.conftest import assert_one_line_error
 
-LIMIT = 64 * 2**20  # MAX_STORE_BYTES: a store is a few KB
+LIMIT = 64 * 2**20  # json_input.MAX_JSON_BYTES: a store is a few KB
 
 
 def belbic_state() -> dict:

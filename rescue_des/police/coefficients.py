@@ -13,7 +13,7 @@ same folder, is fsynced, and replaces the old store with ``os.replace`` — a cr
 store or the new one, never half of either. Every bad input raises ``CoefficientsError`` with one
 line naming the file and the key: the learner state too (``check_store`` checks every field a
 learner's ``load`` reads back), and a file that is not a store at all (a device, a pipe, a file of
-more than ``MAX_STORE_BYTES``, JSON nested too deeply or with an integer too long to read).
+more than ``json_input.MAX_JSON_BYTES``, JSON nested too deeply or with an integer too long to read).
 """
 
 from __future__ import annotations
@@ -24,14 +24,14 @@ from pathlib import Path
 
 from rescue_des.atomic import write_text_atomic
 from rescue_des.errors import CoefficientsError, read_input
-from rescue_des.json_input import is_finite, read_json, shown
+from rescue_des.json_input import MAX_JSON_BYTES, is_finite, read_json, shown
 from rescue_des.police.features import FEATURE_NAMES, N_FEATURES
 
 FORMAT = "rescue_des.coefficients"
 VERSION = 1
 METHODS = ("uniform", "expert", "belbic", "prl")
+LEARNING = ("belbic", "prl")  # the methods whose store carries learner state
 MATRICES = {"belbic": ("G_a", "G_o")}  # learner state that must be (8, 3) finite numbers
-MAX_STORE_BYTES = 64 * 2**20  # a store is a few KB: a file this big is not one
 EP_WINDOW = 3  # BELBIC keeps its last three Ep samples (a second difference)
 CHOSEN_RANGE = (0.0, 10.0)  # BELBIC's c_ik of the last decision, clipped so by on_decision
 MAX_COUNT = 2**53  # cycles and counts: exact as floats, so ∂²Ep/∂t² of stored cycles cannot overflow
@@ -98,7 +98,7 @@ def check_store(store, path: str | Path) -> dict:
                 fail(f"{key}.{name}", f"expected {N_FEATURES} rows of 3 finite numbers")
         if method == "belbic":
             _check_belbic(entry, key, fail)
-        if method in ("belbic", "prl"):
+        if method in LEARNING:
             _check_integer(entry, "updates", key, fail, 0, 0)
     return store
 
@@ -188,7 +188,7 @@ def load_coefficients(path: str | Path) -> dict:
     path = Path(path)
     if not os.path.exists(path):
         raise CoefficientsError("coefficient store not found (it is written at the end of a run)", path=path)
-    raw = read_input(path, CoefficientsError, max_bytes=MAX_STORE_BYTES)
+    raw = read_input(path, CoefficientsError, max_bytes=MAX_JSON_BYTES)
     store = read_json(raw, CoefficientsError, path, "a store is a few levels deep")
     return check_store(store, path)
 

@@ -25,7 +25,7 @@ import simpy
 from gymnasium import spaces
 from simpy.events import EventPriority
 
-from rescue_des.arguments import choice
+from rescue_des.arguments import choice, is_int
 from rescue_des.atomic import check_output_file
 from rescue_des.city.load import load_city
 from rescue_des.city.prepared import PreparedCity, prepare_city
@@ -120,12 +120,7 @@ class _Collector(FixedCoefficients):
         return None
 
 
-def is_int(value: Any) -> bool:
-    """An integer, Python's or numpy's, and not a bool."""
-    return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
-
-
-def shown(value: Any) -> str:
+def typed(value: Any) -> str:
     """``value`` for an error message: its repr and its type."""
     return f"{value!r} ({type(value).__name__})"
 
@@ -133,7 +128,7 @@ def shown(value: Any) -> str:
 def check_police_index(police: Any, n_police: int) -> int:
     """The one police of the Gymnasium env: an index in 0..n_police-1."""
     if not is_int(police) or not 0 <= int(police) < n_police:
-        raise ValueError(f"police must be an index in 0..{n_police - 1} (the scenario's police), not {shown(police)}")
+        raise ValueError(f"police must be an index in 0..{n_police - 1} (the scenario's police), not {typed(police)}")
     return int(police)
 
 
@@ -145,13 +140,13 @@ def check_police_list(police: Any, n_police: int) -> list[int]:
     if isinstance(police, str | bytes) or not (
         isinstance(police, Sequence) or (isinstance(police, np.ndarray) and police.ndim == 1)
     ):
-        raise ValueError(f"{expected}, not {shown(police)}")
+        raise ValueError(f"{expected}, not {typed(police)}")
     items = list(police)
     if not items:
         raise ValueError(f"{expected}, not an empty {type(police).__name__}")
     for k, item in enumerate(items):
         if not is_int(item):
-            raise ValueError(f"{expected}; item {k} is {shown(item)}, not an integer")
+            raise ValueError(f"{expected}; item {k} is {typed(item)}, not an integer")
         if not 0 <= int(item) < n_police:
             raise ValueError(f"{expected}; item {k} is {int(item)}, out of range")
     chosen = [int(i) for i in items]
@@ -167,7 +162,7 @@ def check_recording(name: str, path: Any, suffix: str) -> str | None:
     if path is None:
         return None
     if not isinstance(path, str | Path):
-        raise ValueError(f"{name} must be a path (str or Path) ending in {suffix}, or None, not {shown(path)}")
+        raise ValueError(f"{name} must be a path (str or Path) ending in {suffix}, or None, not {typed(path)}")
     template = str(path)
     fields = " and ".join(f"{{{f}}}" for f in RECORDING_FIELDS)
     where = f"{name}={template!r}"
@@ -198,7 +193,7 @@ def check_render_mode(render_mode: Any, modes: Sequence[str]) -> None:
     supported = ", ".join(map(repr, modes)) if modes else "none: it draws nothing"
     raise ValueError(
         f"render_mode must be None or one of the render modes this environment supports ({supported}), "
-        f"not {shown(render_mode)}; to watch an episode, record it (rerun='out/ep{{episode}}.rrd') "
+        f"not {typed(render_mode)}; to watch an episode, record it (rerun='out/ep{{episode}}.rrd') "
         "and open it with `rescue-des view`"
     )
 
@@ -421,13 +416,13 @@ def check_common(
     if not is_int(limit) or not 1 <= int(limit) <= MAX_CANDIDATES:
         raise ValueError(
             f"max_candidates must be an integer in 1..{MAX_CANDIDATES} (a decision has at most a few hundred "
-            f"candidates), not {shown(limit)}"
+            f"candidates), not {typed(limit)}"
         )
     n = scenario.run.cycles if cycles is None else cycles
     if not is_int(n) or int(n) <= scenario.run.agents_start_cycle:
         raise ValueError(
             f"cycles must be an integer above run.agents_start_cycle = {scenario.run.agents_start_cycle} "
-            f"(the police first choose then), not {shown(n)}"
+            f"(the police first choose then), not {typed(n)}"
         )
     return int(n), int(limit)
 
@@ -436,7 +431,7 @@ def check_seed(seed: Any) -> int | None:
     if seed is None:
         return None
     if not is_int(seed) or int(seed) < 0:
-        raise ValueError(f"seed must be a non-negative integer or None, not {shown(seed)}")
+        raise ValueError(f"seed must be a non-negative integer or None, not {typed(seed)}")
     return int(seed)
 
 
