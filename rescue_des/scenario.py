@@ -345,8 +345,9 @@ def _one_line(exc: ValidationError) -> str:
     err = exc.errors()[0]
     loc = _format_location(tuple(p for p in err["loc"] if not str(p).startswith("function-after")))
     msg = err["msg"]
-    named = re.fullmatch(r"Value error, ((?:script\[\d+\]|population)\.\w+): (.*)", msg, re.DOTALL)
-    if loc == "(top level)" and named:  # a whole-scenario check that names its own key
+    # a check of the whole scenario (a model validator) names its own key: "script[0].cycle: ..."
+    named = re.fullmatch(r"Value error, (\w+(?:\[\d+\])?(?:\.\w+)+): (.*)", msg, re.DOTALL)
+    if loc == "(top level)" and named:
         return f"key {named.group(1)}: {named.group(2)}"
     if err["type"] == "extra_forbidden":
         msg = "unknown key"
