@@ -21,9 +21,8 @@ import hashlib
 import json
 import re
 import uuid
-from collections.abc import Iterable, Iterator
-from contextlib import contextmanager
-from typing import Any, Protocol, runtime_checkable
+from collections.abc import Iterable
+from typing import Any, NoReturn, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -94,40 +93,41 @@ class MultiSink:
 
     def start(self, meta: dict, prepared: PreparedCity, human_kind: np.ndarray, police_humans: np.ndarray) -> None:
         for k, sink in enumerate(self.sinks):
-            with self._writing(k):
+            try:
                 sink.start(meta, prepared, human_kind, police_humans)
+            except (OSError, RuntimeError) as exc:
+                self._raise_write_error(k, exc)
 
     def __call__(self, event: Event) -> None:
-        for k, sink in enumerate(self.sinks):
-            with self._writing(k):
+        k = 0  # one try around the loop, not one per sink: this runs for every event of a run
+        try:
+            for k, sink in enumerate(self.sinks):  # noqa: B007 - k names the sink that failed
                 sink(event)
+        except (OSError, RuntimeError) as exc:
+            self._raise_write_error(k, exc)
 
     def close(self, complete: bool) -> None:
         errors = []
         for k, sink in enumerate(self.sinks):
             try:
-                with self._writing(k):
+                try:
                     sink.close(complete and k not in self._failed)
+                except (OSError, RuntimeError) as exc:
+                    self._raise_write_error(k, exc)
             except Exception as exc:
                 if k not in self._failed or not isinstance(exc, RecordingError):
                     errors.append(exc)
         if errors:
             raise errors[0]
 
-    @contextmanager
-    def _writing(self, k: int) -> Iterator[None]:
-        """Turn the k-th sink's failure to write its file into a ``RecordingError``."""
-        try:
-            yield
-        except OSError as exc:
-            self._failed.add(k)
-            raise RecordingError(f"cannot write ({exc.strerror or exc})", path=_path_of(self.sinks[k])) from None
-        except RuntimeError as exc:  # the Rerun SDK reports its file's write errors as RuntimeError
-            reason = write_failure(exc)
-            if reason is None:
-                raise
-            self._failed.add(k)
-            raise RecordingError(f"cannot write ({reason})", path=_path_of(self.sinks[k])) from None
+    def _raise_write_error(self, k: int, exc: OSError | RuntimeError) -> NoReturn:
+        """The k-th sink's failure to write its file as a ``RecordingError`` naming it; any other
+        error as it was."""
+        reason = (exc.strerror or str(exc)) if isinstance(exc, OSError) else write_failure(exc)
+        if reason is None:  # a RuntimeError that is not the Rerun SDK's write error
+            raise exc
+        self._failed.add(k)
+        raise RecordingError(f"cannot write ({reason})", path=_path_of(self.sinks[k])) from None
 
 
 def write_failure(exc: BaseException) -> str | None:
