@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from rescue_des.city.gml import load_gml
+from rescue_des.city.gml import load_gml, looks_like_degrees
 from rescue_des.city.model import City
 from rescue_des.errors import MapFormatError
 
@@ -326,6 +327,47 @@ def test_a_coordinate_beyond_any_city_is_an_error(tmp_path: Path, xy: str) -> No
     nodes["7"] = xy
     msg = load_error(write_map(tmp_path / "m", make_gml(nodes, TINY_AREAS)))
     assert "map.gml" in msg and "node 7" in msg and "out of range" in msg
+
+
+SPHERE_M_PER_DEGREE = 6_371_008.8 * math.pi / 180  # the mean Earth sphere: independent of the loader's WGS84 series
+
+
+@pytest.mark.parametrize("lon0, lat0", [(-1.39, 50.94), (135.19, 34.69), (-43.2, -22.9)])
+def test_a_map_in_longitude_latitude_degrees_loads_in_metres(tmp_path: Path, lon0: float, lat0: float) -> None:
+    """Older RCRS maps of this format (Southampton) give "lon,lat" degrees: the tiny map written
+    so (through a spherical Earth) loads as the same map in metres, within the 0.5 % between the
+    sphere and the ellipsoid, corner at the origin."""
+    metres = load_gml(write_map(tmp_path / "m", make_gml(TINY_NODES, TINY_AREAS)))
+    per_lat = SPHERE_M_PER_DEGREE
+    per_lon = SPHERE_M_PER_DEGREE * math.cos(math.radians(lat0))
+    nodes = {}
+    for ident, xy in TINY_NODES.items():
+        x, y = (float(v) for v in xy.split(","))
+        nodes[ident] = f"{lon0 + x / per_lon!r},{lat0 + y / per_lat!r}"
+    degrees = load_gml(write_map(tmp_path / "d", make_gml(nodes, TINY_AREAS)))
+    np.testing.assert_allclose(degrees.node_xy, metres.node_xy, rtol=5e-3, atol=1e-6)
+    np.testing.assert_allclose(degrees.road_length, metres.road_length, rtol=5e-3)
+    np.testing.assert_allclose(degrees.road_width, metres.road_width, rtol=5e-3)
+    np.testing.assert_allclose(degrees.building_ground_area, metres.building_ground_area, rtol=1e-2)
+    assert degrees.building_entrance.tolist() == metres.building_entrance.tolist()
+
+
+def test_only_degree_sized_maps_are_read_as_degrees() -> None:
+    assert looks_like_degrees([(-1.3900, 50.9446), (-1.3772, 50.9312)])
+    assert not looks_like_degrees([(0.0, 0.0), (30.0, 30.0)])  # the tiny map: 30 m across
+    assert not looks_like_degrees([(-3.16, -3.16), (83.16, 43.16)])  # RCRS's test map, in metres
+    assert not looks_like_degrees([(500_000.0, 4_000_000.0), (500_400.0, 4_000_300.0)])  # UTM metres
+    assert not looks_like_degrees([(200.0, 50.0), (200.5, 50.5)])  # beyond ±180: not a longitude
+    assert not looks_like_degrees([(1.0, 2.0)])  # one node spans nothing
+
+
+def test_the_meijo_format_is_named_in_its_error(tmp_path: Path) -> None:
+    meijo = (
+        '<?xml version="1.0" encoding="UTF-8"?>\n<Topology xmlns="http://www.opengis.net/app" '
+        'xmlns:rcrs="http://sakura.meijo-u.ac.jp/rcrs"><rcrs:Version>RCRSGML[1]</rcrs:Version></Topology>\n'
+    )
+    msg = load_error(write_map(tmp_path / "m", meijo))
+    assert "map.gml" in msg and "expected rcr:map" in msg and "Meijo" in msg
 
 
 def test_unknown_scenario_location(tmp_path: Path) -> None:

@@ -31,6 +31,14 @@ How a GML map becomes a :class:`~rescue_des.city.model.City`:
   reaches a road area. A building with no path to a road area gets the road-area node nearest
   to its centroid.
 - Centroids are the polygon centroids (shoelace); a zero-area polygon uses its vertex mean.
+- **Coordinates in degrees.** Older RCRS maps in this format (Southampton, converted from
+  OpenStreetMap and Ordnance Survey data) give ``gml:coordinates`` as "longitude,latitude" in
+  degrees: the RCRS of their time read the format as latitude/longitude and scaled it to
+  millimetres, today's reads metres. A map whose nodes all lie within ±180, ±90 and span less
+  than one unit (no city is under a metre across, every city is under a degree) is read as
+  degrees and projected onto a plane tangent at the centre of its bounding box, with the WGS84
+  lengths of a degree of latitude and of longitude there, origin at the box's south-west
+  corner (``degrees_to_metres``); over a city the projection's error is far below a metre.
 - An edge's start node is its ``gml:directedNode`` with orientation ``-`` and its end the one
   with ``+`` (document order when orientations are absent). A ``rcr:neighbour`` naming an
   ``rcr:spacelist`` entry is accepted and ignored; one naming no area at all is an error.
@@ -84,6 +92,9 @@ MAX_COORDINATE_M = 1e9
 GML = "http://www.opengis.net/gml"
 XLINK = "http://www.w3.org/1999/xlink"
 SCENARIO = "urn:roborescue:map:scenario"
+
+#: root elements of the other GML map formats RCRS reads (its modules/maps), named in the error
+OTHER_FORMATS = {"{http://www.opengis.net/app}Topology": "the Meijo University GML format (RCRSGML)"}
 
 MIN_LENGTH = 1e-3  # metres: floor for road lengths and widths of degenerate geometry
 
@@ -280,6 +291,32 @@ def _read_nodes(doc: _Doc) -> dict[str, tuple[float, float]]:
     return nodes
 
 
+def looks_like_degrees(points) -> bool:
+    """Whether node coordinates are longitude/latitude in degrees rather than metres: all within
+    ±180 and ±90, spanning less than one unit (see the module's docstring)."""
+    xy = np.asarray(list(points), dtype=np.float64).reshape(-1, 2)
+    if len(xy) < 2:
+        return False
+    lon, lat = xy[:, 0], xy[:, 1]
+    span = max(float(np.ptp(lon)), float(np.ptp(lat)))
+    return bool(0 < span < 1.0 and np.all(np.abs(lon) <= 180) and np.all(np.abs(lat) <= 90))
+
+
+def degrees_to_metres(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """(longitude, latitude) in degrees → (x east, y north) in metres from the south-west corner
+    of their bounding box, on the plane tangent at the box's centre. A degree there is
+    111132.92 − 559.82 cos 2φ + 1.175 cos 4φ − 0.0023 cos 6φ metres of latitude and
+    111412.84 cos φ − 93.5 cos 3φ + 0.118 cos 5φ metres of longitude (the WGS84 ellipsoid's
+    series at latitude φ)."""
+    xy = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    low, high = xy.min(axis=0), xy.max(axis=0)
+    phi = math.radians(float(low[1] + high[1]) / 2)
+    per_lat = 111132.92 - 559.82 * math.cos(2 * phi) + 1.175 * math.cos(4 * phi) - 0.0023 * math.cos(6 * phi)
+    per_lon = 111412.84 * math.cos(phi) - 93.5 * math.cos(3 * phi) + 0.118 * math.cos(5 * phi)
+    metres = (xy - low) * np.array([per_lon, per_lat])
+    return [(float(x), float(y)) for x, y in metres]
+
+
 def _read_edges(doc: _Doc, nodes: dict[str, tuple[float, float]]) -> dict[str, tuple[str, str]]:
     edges: dict[str, tuple[str, str]] = {}
     for el in _children(doc.root, RCR, "edgelist"):
@@ -395,9 +432,13 @@ def load_gml(folder: str | Path) -> City:
     map_path = folder / "map.gml"
     doc = _parse_xml(map_path)
     if doc.root.tag not in (f"{{{RCR}}}map", "map"):
-        raise doc.error(doc.root, f"root element is {doc.root.tag!r}, expected rcr:map ({RCR})")
+        other = OTHER_FORMATS.get(doc.root.tag)
+        hint = f": this is {other}, which RCRS's map tools convert to this one" if other else ""
+        raise doc.error(doc.root, f"root element is {doc.root.tag!r}, expected rcr:map ({RCR}){hint}")
 
     nodes = _read_nodes(doc)
+    if looks_like_degrees(nodes.values()):
+        nodes = dict(zip(nodes, degrees_to_metres(list(nodes.values())), strict=True))
     edges = _read_edges(doc, nodes)
     areas, spaces = _read_areas(doc, edges)
     by_id = {a.ident: a for a in areas}
