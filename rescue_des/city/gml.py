@@ -39,6 +39,8 @@ How a GML map becomes a :class:`~rescue_des.city.model.City`:
   degrees and projected onto a plane tangent at the centre of its bounding box, with the WGS84
   lengths of a degree of latitude and of longitude there, origin at the box's south-west
   corner (``degrees_to_metres``); over a city the projection's error is far below a metre.
+  RCRS's own test map of that time (``maps/gml/test``, degrees near 0, 0) loads so as a map
+  184 × 156 m across; read as metres it was 1.6 mm across, with every road 1 mm long.
 - An edge's start node is its ``gml:directedNode`` with orientation ``-`` and its end the one
   with ``+`` (document order when orientations are absent). A ``rcr:neighbour`` naming an
   ``rcr:spacelist`` entry is accepted and ignored; one naming no area at all is an error.
