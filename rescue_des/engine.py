@@ -176,6 +176,9 @@ class Simulation(AgentWorldAPI, RewardAccounting, ScriptRunner, ScoreSampler):
         check_script(scenario, city)
         for entry in scenario.script:
             self.env.process(self._scripted(entry))
+        if scenario.map.use_map_aftershocks:
+            for cycle, intensity in city.aftershocks:
+                self.env.process(self._map_aftershock(cycle, intensity))
         if responders == "all":
             from rescue_des.agents.population import start_agents
 

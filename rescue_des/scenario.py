@@ -58,6 +58,7 @@ class MapSection(_Section):
     path: str | None = None  # folder of a legacy or GML map, relative to the scenario file
     generate: GenerateSection = GenerateSection()
     use_map_blockades: bool = True  # a legacy blockades.lst replaces generated blockades
+    use_map_aftershocks: bool = True  # a GML scenario.xml's aftershocks strike at their cycles
 
     @model_validator(mode="after")
     def _path_needed(self) -> MapSection:
@@ -313,6 +314,8 @@ class Scenario(_Section):
         data = self.model_dump(mode="json")
         if data["police"]["knowledge"] == "belief":  # the default, left out: hashes from before the key stay valid
             del data["police"]["knowledge"]
+        if data["map"]["use_map_aftershocks"]:  # likewise
+            del data["map"]["use_map_aftershocks"]
         content = json.dumps(data, sort_keys=True)
         return hashlib.sha256(content.encode()).hexdigest()
 

@@ -23,6 +23,17 @@ class ScriptRunner:
         detail = self.apply_script(entry)
         self.emit(ev.ScriptFired(self.now, self.cycle, action=entry.action, detail=detail))
 
+    def _map_aftershock(self, cycle: int, rcrs_intensity: float):
+        """An aftershock the map's own scenario file schedules (GML ``scenario:aftershock``): at
+        that cycle, just after its physics, a quake over the whole map of the main quake's
+        intensity times min(1, RCRS intensity). RCRS's collapse simulator draws the damage
+        again at full strength and scales only the new debris by min(1, intensity); here the
+        one intensity scales both, as a scripted aftershock does. Emits ``Aftershock``, no
+        ``ScriptFired``: it is the map's, not the script's."""
+        yield self.env.timeout(cycle * self.dt + 0.5)
+        intensity = self.scenario.disaster.intensity * min(1.0, rcrs_intensity)
+        self.apply_script(ScriptEntry(action="aftershock", cycle=cycle, intensity=intensity))
+
     def apply_script(self, entry: ScriptEntry) -> dict:
         city = self.city
         if entry.action == "ignite":

@@ -14,6 +14,7 @@ from rescue_des import load_scenario, run
 from rescue_des.engine import Simulation
 from rescue_des.errors import ScenarioError
 from rescue_des.result import SUMMARY_KEYS
+from rescue_des.scenario import parse_scenario
 from tests.conftest import assert_one_line_error
 
 REPO = Path(__file__).resolve().parents[1]
@@ -208,3 +209,30 @@ def test_a_map_from_files_clears_at_rcrs_rate():
 
     sim = Simulation(scenario_for(gml), seed=1, cycles=1)  # a map folder: the default scenario on it
     assert sim.live["police.clear_rate"] == 10.0
+
+
+def test_a_gml_maps_own_aftershocks_strike_at_their_cycles(tmp_path):
+    """A GML scenario.xml's aftershocks strike at their cycles, scaled by min(1, intensity), and
+    not when the scenario says ``use_map_aftershocks = false``; they are no script action."""
+    from tests.test_gml import TINY_AREAS, TINY_NODES, make_gml, scenario_with, write_map
+
+    scenario_xml = scenario_with(
+        '<scenario:civilian scenario:location="50"/>',
+        '<scenario:aftershock scenario:time="7" scenario:intensity="2.5"/>',
+        '<scenario:aftershock scenario:time="12" scenario:intensity="0.4"/>',
+    )
+    folder = write_map(tmp_path / "m", make_gml(TINY_NODES, TINY_AREAS), scenario_xml)
+    scen = parse_scenario({"name": "tiny", "map": {"format": "gml", "path": str(folder)}})
+
+    def shocks(scenario) -> list:
+        sim = Simulation(scenario, seed=1, cycles=20, responders="none")
+        seen = []
+        sim.bus.subscribe(lambda e: seen.append(e) if e.kind in ("Aftershock", "ScriptFired") else None)
+        sim.run()
+        return seen
+
+    seen = shocks(scen)
+    assert [(e.kind, e.cycle, e.intensity) for e in seen] == [("Aftershock", 7, 1.0), ("Aftershock", 12, 0.4)]
+    assert shocks(scen.with_changes(**{"map.use_map_aftershocks": False})) == []
+    weak = shocks(scen.with_changes(**{"disaster.intensity": 0.5}))
+    assert [e.intensity for e in weak] == [0.5, 0.2]

@@ -370,6 +370,36 @@ def test_the_meijo_format_is_named_in_its_error(tmp_path: Path) -> None:
     assert "map.gml" in msg and "expected rcr:map" in msg and "Meijo" in msg
 
 
+def test_aftershocks_of_the_scenario_file_are_read(tmp_path: Path) -> None:
+    """RCRS's scenario.xml has had ``aftershock`` elements (time, intensity; no location) since 2013."""
+    scenario = scenario_with(
+        '<scenario:aftershock scenario:time="40" scenario:intensity="0.5"/>',
+        '<scenario:civilian scenario:location="50"/>',
+        '<scenario:aftershock scenario:time="20" scenario:intensity="1.2"/>',
+    )
+    city = load_gml(write_map(tmp_path / "m", make_gml(TINY_NODES, TINY_AREAS), scenario))
+    assert city.aftershocks == ((20, 1.2), (40, 0.5))
+    assert city.population.civilians.tolist() == [0]
+    assert load_gml(write_map(tmp_path / "none", make_gml(TINY_NODES, TINY_AREAS))).aftershocks == ()
+
+
+@pytest.mark.parametrize(
+    "attrs, expected",
+    [
+        ('scenario:time="1" scenario:intensity="0.5"', "time expects a cycle from 2"),
+        ('scenario:time="ten" scenario:intensity="0.5"', "got 'ten'"),
+        ('scenario:intensity="0.5"', "got None"),
+        ('scenario:time="30" scenario:intensity="-1"', "intensity expects a number from 0"),
+        ('scenario:time="30" scenario:intensity="nan"', "got 'nan'"),
+        ('scenario:time="30"', "intensity expects"),
+    ],
+)
+def test_a_bad_aftershock_is_an_error_naming_its_line(tmp_path: Path, attrs: str, expected: str) -> None:
+    scenario = scenario_with(f"<scenario:aftershock {attrs}/>")
+    msg = load_error(write_map(tmp_path / "m", make_gml(TINY_NODES, TINY_AREAS), scenario))
+    assert "scenario.xml" in msg and "line 3" in msg and expected in msg
+
+
 def test_unknown_scenario_location(tmp_path: Path) -> None:
     scen = scenario_with(
         '<scenario:civilian scenario:location="50"/>', '<scenario:civilian scenario:location="12345"/>'

@@ -48,12 +48,14 @@ How a GML map becomes a :class:`~rescue_des.city.model.City`:
   ``building_ids`` are int64 when every id is an integer, else arrays of ``str``.
 
 ``scenario.xml`` (root ``scenario:scenario``, namespace ``urn:roborescue:map:scenario``) holds
-one element per item, each with ``scenario:location`` (an area id of the map):
+one element per item, each with ``scenario:location`` (an area id of the map) but aftershocks:
 
 - ``fire`` → ``population.fire_points``; ``refuge``, ``firestation``, ``policeoffice``,
   ``ambulancecentre`` → ``City.refuges`` etc.: these must be buildings. Refuges are sorted by
   building index and listed once (a repeat is ignored, the first one's beds kept);
-  ``scenario:bedCapacity`` → ``refuge_beds`` (a non-negative integer; -1 when absent).
+  ``scenario:bedCapacity`` → ``refuge_beds`` (a non-negative integer; -1 when absent);
+  ``scenario:refillCapacity`` is accepted and ignored (every refuge refills at the fire
+  model's rate).
 - ``hydrant``: a road area; stored in ``City.hydrants`` as the first road (lowest index)
   incident to that area's node. A hydrant on a road area with no road is an error.
 - ``gasstation``: accepted and its location checked, otherwise ignored.
@@ -62,6 +64,10 @@ one element per item, each with ``scenario:location`` (an area id of the map):
   node, else to the building whose centroid is nearest to the area's centroid.
 - ``firebrigade``, ``policeforce``, ``ambulanceteam``: a road area's own node, or a building's
   entrance node.
+- ``aftershock`` (RCRS since 2013; no location): ``scenario:time``, the cycle (2 or later),
+  and ``scenario:intensity``, a number from 0 → ``City.aftershocks`` (cycle, intensity), in
+  cycle order; a run strikes them (``scripts.ScriptRunner._map_aftershock``) unless
+  ``[map] use_map_aftershocks = false``.
 
 No ``scenario.xml`` means an empty population and no refuges, centres or hydrants. An element
 of any other kind (or namespace) is an error naming it. Elements and attributes without a
@@ -98,6 +104,8 @@ SCENARIO = "urn:roborescue:map:scenario"
 #: root elements of the other GML map formats RCRS reads (its modules/maps), named in the error
 OTHER_FORMATS = {"{http://www.opengis.net/app}Topology": "the Meijo University GML format (RCRSGML)"}
 
+MAX_AFTERSHOCK_INTENSITY = 1e6  # RCRS reads any float and uses min(1, intensity): bound only the absurd
+
 MIN_LENGTH = 1e-3  # metres: floor for road lengths and widths of degenerate geometry
 
 SCENARIO_KINDS = (
@@ -112,6 +120,7 @@ SCENARIO_KINDS = (
     "firestation",
     "policeoffice",
     "ambulancecentre",
+    "aftershock",
 )
 _BUILDING_KINDS = {"fire", "refuge", "firestation", "policeoffice", "ambulancecentre"}
 
@@ -421,6 +430,7 @@ class _Placed:
     police_offices: list[int] = field(default_factory=list)
     ambulance_centres: list[int] = field(default_factory=list)
     hydrants: list[int] = field(default_factory=list)
+    aftershocks: list[tuple[int, float]] = field(default_factory=list)  # (cycle, intensity)
 
 
 # --------------------------------------------------------------------------- loader
@@ -549,6 +559,7 @@ def load_gml(folder: str | Path) -> City:
         ambulance_centres=arr(placed.ambulance_centres),
         hydrants=arr(placed.hydrants),
         refuge_beds=beds,
+        aftershocks=tuple(sorted(placed.aftershocks)),
         population=Population(
             civilians=arr(placed.civilians),
             fire_brigades=arr(placed.fire_brigades),
@@ -583,6 +594,30 @@ def _entrance(
     return int(np.argmin(np.linalg.norm(node_xy - centre, axis=1)))
 
 
+def _aftershock(doc: _Doc, elem: ET.Element) -> tuple[int, float]:
+    """(cycle, intensity) of a ``scenario:aftershock``: ``scenario:time`` a cycle after the
+    first (RCRS strikes the main quake at cycle 1 and an aftershock at any later one),
+    ``scenario:intensity`` a number from 0 (RCRS scales the debris by min(1, intensity))."""
+    raw_time, raw_intensity = _attr(elem, SCENARIO, "time"), _attr(elem, SCENARIO, "intensity")
+    try:
+        cycle = int((raw_time or "").strip())
+    except ValueError:
+        cycle = 0
+    if not 2 <= cycle < 2**31:
+        raise doc.error(elem, f"scenario:aftershock: time expects a cycle from 2 (whole number), got {raw_time!r}")
+    try:
+        intensity = float((raw_intensity or "").strip())
+    except ValueError:
+        intensity = -1.0
+    if not (math.isfinite(intensity) and 0 <= intensity <= MAX_AFTERSHOCK_INTENSITY):
+        raise doc.error(
+            elem,
+            f"scenario:aftershock: intensity expects a number from 0 to {MAX_AFTERSHOCK_INTENSITY:g}, "
+            f"got {raw_intensity!r}",
+        )
+    return cycle, intensity
+
+
 def _read_scenario(
     path: Path,
     by_id: dict[str, _Area],
@@ -606,6 +641,9 @@ def _read_scenario(
         ns, _, local = tag[1:].partition("}") if tag.startswith("{") else ("", "", tag)
         if ns not in ("", SCENARIO) or local not in SCENARIO_KINDS:
             raise doc.error(elem, f"unknown scenario element {tag!r}, expected one of {', '.join(SCENARIO_KINDS)}")
+        if local == "aftershock":
+            placed.aftershocks.append(_aftershock(doc, elem))
+            continue
         loc = _attr(elem, SCENARIO, "location")
         if loc is None or not loc.strip():
             raise doc.error(elem, f"scenario:{local} without scenario:location")

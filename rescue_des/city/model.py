@@ -61,6 +61,7 @@ class City:
     refuge_beds: np.ndarray | None = None  # (len(refuges),) capacity, -1 = unlimited
     population: Population = field(default_factory=Population.empty)
     initial_block_width: np.ndarray | None = None  # (R,) metres, from blockades.lst
+    aftershocks: tuple[tuple[int, float], ...] = ()  # (cycle, RCRS intensity) from a GML scenario.xml
     node_ids: np.ndarray | None = None
     road_ids: np.ndarray | None = None
     building_ids: np.ndarray | None = None

@@ -20,6 +20,7 @@ INFO_KEYS = (
     "blocked_roads",
     "building_area_m2",
     "extent_m",
+    "aftershocks",
 )
 
 
@@ -48,4 +49,5 @@ def map_info(prepared: PreparedCity, block_width: np.ndarray | None, passage_wid
         "blocked_roads": blocked,
         "building_area_m2": round(float(city.building_total_area.sum()), 1),
         "extent_m": [round(w, 1), round(h, 1)],
+        "aftershocks": len(city.aftershocks),  # the map's own (a GML scenario.xml's), by cycle
     }
