@@ -137,6 +137,7 @@ TINY_SCENARIO = (
   <scenario:hydrant scenario:location="21"/>
   <scenario:gasstation scenario:location="52"/>
   <scenario:fire scenario:location="51"/>
+  <scenario:aftershock scenario:time="30" scenario:intensity="0.7"/>
 </scenario:scenario>
 """
 )
@@ -245,6 +246,7 @@ def test_tiny_map(tmp_path: Path) -> None:
     assert pop.police_forces.tolist() == [0]  # building 51's entrance
     assert pop.ambulance_teams.tolist() == [0]
     assert pop.fire_points.tolist() == [1]
+    assert city.aftershocks == ((30, 0.7),)
     for arr in (city.road_head, city.building_entrance, city.refuges, city.hydrants, pop.civilians):
         assert arr.dtype == np.int64
 
@@ -380,7 +382,9 @@ def test_aftershocks_of_the_scenario_file_are_read(tmp_path: Path) -> None:
     city = load_gml(write_map(tmp_path / "m", make_gml(TINY_NODES, TINY_AREAS), scenario))
     assert city.aftershocks == ((20, 1.2), (40, 0.5))
     assert city.population.civilians.tolist() == [0]
-    assert load_gml(write_map(tmp_path / "none", make_gml(TINY_NODES, TINY_AREAS))).aftershocks == ()
+    none = scenario_with('<scenario:civilian scenario:location="50"/>')
+    assert load_gml(write_map(tmp_path / "none", make_gml(TINY_NODES, TINY_AREAS), none)).aftershocks == ()
+    assert load_gml(write_map(tmp_path / "no-file", make_gml(TINY_NODES, TINY_AREAS), None)).aftershocks == ()
 
 
 @pytest.mark.parametrize(
