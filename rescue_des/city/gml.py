@@ -31,15 +31,16 @@ How a GML map becomes a :class:`~rescue_des.city.model.City`:
   reaches a road area. A building with no path to a road area gets the road-area node nearest
   to its centroid.
 - Centroids are the polygon centroids (shoelace); a zero-area polygon uses its vertex mean.
-- **Coordinates in degrees.** Older RCRS maps in this format (Southampton, converted from
-  OpenStreetMap and Ordnance Survey data) give ``gml:coordinates`` as "longitude,latitude" in
+- **Coordinates in degrees.** Older RCRS maps in this format (its ``maps/gml/southampton``,
+  ``maps/gml/test`` of that time) give ``gml:coordinates`` as "longitude,latitude" in
   degrees: the RCRS of their time read the format as latitude/longitude and scaled it to
   millimetres, today's reads metres. A map whose nodes all lie within ±180, ±90 and span less
   than one unit (no city is under a metre across, every city is under a degree) is read as
   degrees and projected onto a plane tangent at the centre of its bounding box, with the WGS84
   lengths of a degree of latitude and of longitude there, origin at the box's south-west
   corner (``degrees_to_metres``); over a city the projection's error is far below a metre.
-  RCRS's own test map of that time (``maps/gml/test``, degrees near 0, 0) loads so as a map
+  (That RCRS scaled both axes by one length, a metre's size in latitude; here longitude has
+  its own, shorter by cos φ, so east-west lengths are not stretched.) RCRS's own test map of that time (``maps/gml/test``, degrees near 0, 0) loads so as a map
   184 × 156 m across; read as metres it was 1.6 mm across, with every road 1 mm long.
 - An edge's start node is its ``gml:directedNode`` with orientation ``-`` and its end the one
   with ``+`` (document order when orientations are absent). A ``rcr:neighbour`` naming an
