@@ -242,3 +242,67 @@ def test_block_wider_than_road(written):
 def test_blockades_wrong_count(written):
     (written / "blockades.lst").write_text("0\n0\n")
     assert "expected one per road" in _error(written)
+
+
+# ---- what RCRS's own readers accept (its GIS and blockade simulator, 2006) ------------------
+
+
+def _gisini_lines(folder) -> list[str]:
+    return (folder / "gisini.txt").read_text(encoding="latin-1").splitlines()
+
+
+def test_a_civilian_on_a_node_or_a_road_goes_into_a_building(written):
+    """RCRS's GIS places civilians on nodes and roads too; ours live in buildings: the first
+    whose entrance is that node (a road: its head), else the nearest, as a GML civilian on a road."""
+    city = make_tiny_city()
+    ids = write_legacy(city, written)
+    entrance = int(city.building_entrance[0])
+    road = int(np.flatnonzero(city.road_head == entrance)[0])
+    lines = [ln for ln in _gisini_lines(written) if not ln.startswith("Civilian=")]
+    lines += [f"Civilian={ids['node_ids'][entrance]}", f"Civilian={ids['road_ids'][road]}"]
+    (written / "gisini.txt").write_text("\n".join(lines) + "\n", encoding="latin-1")
+    back = load_legacy(written)
+    first = int(np.flatnonzero(city.building_entrance == entrance)[0])
+    assert back.population.civilians.tolist() == [first, first]
+
+
+def test_blockades_lst_may_carry_comment_lines(written):
+    before = load_legacy(written).initial_block_width
+    text = (written / "blockades.lst").read_text()
+    (written / "blockades.lst").write_text("# written by hand\n" + text.replace("\n", "\n# note\n", 1))
+    np.testing.assert_array_equal(load_legacy(written).initial_block_width, before)
+
+
+def test_without_blockades_lst_the_block_of_road_bin_is_the_start(written):
+    (written / "blockades.lst").unlink()
+    assert load_legacy(written).initial_block_width is None  # every block 0 in road.bin: none given
+    _edit_ints(written / "road.bin", lambda ints: ints.__setitem__(15, 1500))  # the first road's block, mm
+    back = load_legacy(written)
+    assert back.initial_block_width[0] == pytest.approx(1.5) and not back.initial_block_width[1:].any()
+    _edit_ints(written / "road.bin", lambda ints: ints.__setitem__(15, 10**8))
+    msg = _error(written)
+    assert "road.bin" in msg and "exceed" in msg
+    _edit_ints(written / "road.bin", lambda ints: ints.__setitem__(15, -1))
+    msg = _error(written)
+    assert "road.bin" in msg and "block -1 mm" in msg
+
+
+def test_an_id_in_two_files_is_an_error(written):
+    ints = np.frombuffer((written / "road.bin").read_bytes(), "<i4")
+    node_id = int(np.frombuffer((written / "node.bin").read_bytes(), "<i4")[5])
+    assert int(ints[5]) != node_id
+    _edit_ints(written / "road.bin", lambda a: a.__setitem__(5, node_id))  # the first road takes a node's id
+    msg = _error(written)
+    assert "road.bin" in msg and f"id {node_id} is in both node.bin and road.bin" in msg
+
+
+def test_building_codes_beyond_steel_are_concrete_as_in_rcrs(written):
+    starts = _building_starts(np.frombuffer((written / "building.bin").read_bytes(), "<i4"))
+
+    def codes(ints):
+        for k, at in enumerate(starts[:3]):
+            n_ent = int(ints[at + 8])
+            ints[at + 8 + 1 + n_ent + 3] = (-1, 7, 1)[k]
+
+    _edit_ints(written / "building.bin", codes)
+    assert load_legacy(written).building_material[:3].tolist() == [2, 2, 1]

@@ -5,6 +5,17 @@ A folder holds ``node.bin``, ``road.bin``, ``building.bin``, ``gisini.txt`` and 
 a record count, then records that each start with a size word. The size word is not
 consistent across files of the sample maps (node records count it, road records do not),
 so records are parsed by their structure and the file's total length must add up exactly.
+
+Read as RCRS's own GIS and blockade simulator (2006) read them, where they accept more than
+the sample maps show: a civilian may start on a node or a road (it goes into the first building
+whose entrance is that node, a road's head, else the nearest building, as a GML civilian on a
+road area does); ``blockades.lst`` may carry ``#`` comment lines; without ``blockades.lst`` the
+block field of ``road.bin`` gives the starting blockades; a building code other than 0 (wood)
+or 1 (steel) is concrete. Nodes, roads and buildings share one id space (``gisini.txt`` names
+any of them by id alone), so an id in two files is an error. Where RCRS is laxer, this reader
+refuses on purpose: an unknown ``gisini.txt`` key (RCRS skips the line: a typo such as
+``FireBrigde=`` would drop every brigade), a ``blockades.lst`` with more or fewer lines than
+roads, a block wider than its road (RCRS clamps it with a warning).
 """
 
 from __future__ import annotations
@@ -105,12 +116,12 @@ def read_nodes(path: Path) -> tuple[np.ndarray, np.ndarray]:
 def read_roads(path: Path) -> dict[str, np.ndarray]:
     r = _IntReader(path)
     n = r.count(min_record_ints=17)
-    out = {k: np.empty(n, np.int64) for k in ("id", "head", "tail", "length", "width")}
+    out = {k: np.empty(n, np.int64) for k in ("id", "head", "tail", "length", "width", "block")}
     for k in range(n):
         r.one("record size")
         rec = r.take(16, "road")
         out["id"][k], out["head"][k], out["tail"][k], out["length"][k] = rec[:4]
-        out["width"][k] = rec[9]
+        out["width"][k], out["block"][k] = rec[9], rec[10]
         if rec[9] <= 0:  # a road of no width passes nothing: a broken record, not a map
             raise MapFormatError(
                 f"byte offset {4 * (r.pos - 16 + 9)}: road {out['id'][k]} has width {rec[9]} mm, expected > 0",
@@ -126,6 +137,26 @@ def _unique(ids: np.ndarray, what: str, path: Path) -> None:
     values, counts = np.unique(ids, return_counts=True)
     if (counts > 1).any():
         raise MapFormatError(f"{what} id {int(values[counts > 1][0])} is given twice", path=path)
+
+
+def _unique_across(folder: Path, node_ids: np.ndarray, road_ids: np.ndarray, building_ids: np.ndarray) -> None:
+    """RCRS keeps one id space for nodes, roads and buildings (gisini.txt names any of them by
+    id alone): an id in two files is an error naming both."""
+    files = (("node.bin", node_ids), ("road.bin", road_ids), ("building.bin", building_ids))
+    for i, (name_a, a) in enumerate(files):
+        for name_b, b in files[i + 1 :]:
+            both = np.intersect1d(a, b)
+            if len(both):
+                raise MapFormatError(f"id {int(both[0])} is in both {name_a} and {name_b}", path=folder / name_b)
+
+
+def _building_at(node: int, entrance: np.ndarray, building_xy: np.ndarray, node_xy: np.ndarray) -> int:
+    """The building a civilian placed on a node goes into: the first whose entrance is that node,
+    else the one nearest to it (a GML civilian on a road area is placed by the same rule)."""
+    at = np.flatnonzero(entrance == node)
+    if len(at):
+        return int(at[0])
+    return int(np.argmin(np.linalg.norm(building_xy - node_xy[node], axis=1)))
 
 
 def read_buildings(path: Path) -> dict[str, object]:
@@ -231,7 +262,7 @@ def read_blockades(path: Path, n_roads: int) -> np.ndarray:
     vals = []
     for lineno, line in enumerate(read_input(path, MapFormatError).decode("latin-1").splitlines(), start=1):
         line = line.strip()
-        if not line:
+        if not line or line.startswith("#"):  # RCRS's blockade simulator skips "#" lines too
             continue
         if not re.fullmatch(r"-?\d+", line):
             raise MapFormatError(f"line {lineno}: expected an integer block width in mm, got {line!r}", path=path)
@@ -258,6 +289,7 @@ def load_legacy(folder: str | Path) -> City:
     roads = read_roads(folder / "road.bin")
     b = read_buildings(folder / "building.bin")
 
+    _unique_across(folder, node_ids, roads["id"], b["id"])
     node_index = {int(i): k for k, i in enumerate(node_ids)}
     building_index = {int(i): k for k, i in enumerate(b["id"])}
 
@@ -281,7 +313,7 @@ def load_legacy(folder: str | Path) -> City:
         if len(ents) == 0:
             raise MapFormatError(f"building {bid} has no entrance node", path=folder / "building.bin")
         entrance[k] = node_of(ents[0], f"building {bid} entrance", folder / "building.bin")
-    material = np.clip(b["code"], 0, 2)
+    material = np.where(b["code"] == 0, 0, np.where(b["code"] == 1, 1, 2))  # RCRS: any other code is concrete
 
     road_index = {int(i): k for k, i in enumerate(roads["id"])}
     groups: dict[str, list[int]] = {k: [] for k in GISINI_KINDS}
@@ -298,6 +330,14 @@ def load_legacy(folder: str | Path) -> City:
                 raise MapFormatError(
                     f"line {lineno}: {kind}={ident} is not a node, road or building of the map", path=gis_path
                 )
+        elif kind == "Civilian" and ident not in building_index and (ident in node_index or ident in road_index):
+            # RCRS places civilians on nodes and roads too; here they live in buildings
+            if len(entrance) == 0:
+                raise MapFormatError(
+                    f"line {lineno}: Civilian={ident}: the map has no building to put it in", path=gis_path
+                )
+            at = node_index[ident] if ident in node_index else int(head[road_index[ident]])
+            groups[kind].append(_building_at(at, entrance, b["xy"], node_xy))
         else:
             if ident not in building_index:
                 raise MapFormatError(f"line {lineno}: {kind}={ident} is not a building of the map", path=gis_path)
@@ -315,6 +355,7 @@ def load_legacy(folder: str | Path) -> City:
 
     block = None
     blk_path = folder / "blockades.lst"
+    per_road = None
     if blk_path.exists():
         widths_mm = read_blockades(blk_path, len(head))
         order = blockades_order(
@@ -322,6 +363,14 @@ def load_legacy(folder: str | Path) -> City:
         )
         per_road = np.empty(len(head), np.int64)
         per_road[order] = widths_mm
+    elif (roads["block"] != 0).any():  # no blockades.lst: road.bin's own block field, as RCRS's GIS reads it
+        blk_path = folder / "road.bin"
+        per_road = roads["block"]
+        bad = np.flatnonzero(per_road < 0)
+        if len(bad):
+            k = int(bad[0])
+            raise MapFormatError(f"road {roads['id'][k]} has block {per_road[k]} mm, expected ≥ 0", path=blk_path)
+    if per_road is not None:
         too_wide = np.flatnonzero(per_road > roads["width"])
         if len(too_wide):
             k = int(too_wide[0])
