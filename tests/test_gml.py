@@ -404,6 +404,11 @@ def test_a_bad_aftershock_is_an_error_naming_its_line(tmp_path: Path, attrs: str
     assert "scenario.xml" in msg and "line 3" in msg and expected in msg
 
 
+def test_a_negative_building_code_is_concrete_as_in_rcrs(tmp_path: Path) -> None:
+    areas = [a if a[1] != "52" else (*a[:3], 'rcr:floors="2" rcr:buildingcode="-1"') for a in TINY_AREAS]
+    assert load_gml(write_map(tmp_path / "m", make_gml(TINY_NODES, areas))).building_material.tolist() == [2, 0, 2]
+
+
 def test_unknown_scenario_location(tmp_path: Path) -> None:
     scen = scenario_with(
         '<scenario:civilian scenario:location="50"/>', '<scenario:civilian scenario:location="12345"/>'

@@ -22,7 +22,7 @@ How a GML map becomes a :class:`~rescue_des.city.model.City`:
   contributes its start node; ``-`` reverses an edge; a ring whose orientations do not chain is
   re-chained by shared end nodes), ``building_xy`` = polygon centroid (vertex mean if the area
   is zero), floors = ``rcr:floors`` (default 1, at least 1), material = ``rcr:buildingcode``
-  (default 0) clipped to 0..2. ``rcr:importance`` (default 1) is checked to be a number but
+  (default 0): 0 wood, 1 steel, any other concrete (``model.material_of_code``). ``rcr:importance`` (default 1) is checked to be a number but
   has no field in ``City``. The attributes may sit on the ``gml:Face`` (as RCRS writes them)
   or on the ``rcr:building`` element.
 - **Entrance**: the node of the first road area that a passable edge of the building leads to
@@ -92,7 +92,7 @@ from xml.parsers import expat
 
 import numpy as np
 
-from rescue_des.city.model import City, Population
+from rescue_des.city.model import City, Population, material_of_code
 from rescue_des.errors import MapFormatError, read_input
 
 RCR = "urn:roborescue:map:gml"
@@ -552,7 +552,7 @@ def load_gml(folder: str | Path) -> City:
         building_xy=building_xy,
         building_footprint=footprints,
         building_floors=np.asarray([b.floors for b in buildings], dtype=np.int64),
-        building_material=np.clip(np.asarray([b.code for b in buildings], dtype=np.int64), 0, 2),
+        building_material=material_of_code([b.code for b in buildings]),
         building_entrance=entrance,
         refuges=ref_idx,
         fire_stations=arr(placed.fire_stations),

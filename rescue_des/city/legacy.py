@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rescue_des.city.model import City, Population
+from rescue_des.city.model import City, Population, material_of_code
 from rescue_des.errors import MapFormatError, read_input
 
 HEADER_INTS = 3
@@ -313,7 +313,7 @@ def load_legacy(folder: str | Path) -> City:
         if len(ents) == 0:
             raise MapFormatError(f"building {bid} has no entrance node", path=folder / "building.bin")
         entrance[k] = node_of(ents[0], f"building {bid} entrance", folder / "building.bin")
-    material = np.where(b["code"] == 0, 0, np.where(b["code"] == 1, 1, 2))  # RCRS: any other code is concrete
+    material = material_of_code(b["code"])
 
     road_index = {int(i): k for k, i in enumerate(roads["id"])}
     groups: dict[str, list[int]] = {k: [] for k in GISINI_KINDS}

@@ -18,6 +18,13 @@ if TYPE_CHECKING:
 MATERIAL_NAMES = ("wood", "steel", "concrete")
 
 
+def material_of_code(code) -> np.ndarray:
+    """A map's building code as a material: 0 wood, 1 steel, anything else concrete (RCRS's fire
+    simulator reads the codes so; its GIS clips GML codes to at most 2, negatives stay)."""
+    code = np.asarray(code, dtype=np.int64)
+    return np.where(code == 0, 0, np.where(code == 1, 1, 2)).astype(np.int64)
+
+
 @dataclass(frozen=True)
 class Population:
     """Where people, responders and fires start.
