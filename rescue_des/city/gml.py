@@ -92,7 +92,7 @@ from xml.parsers import expat
 
 import numpy as np
 
-from rescue_des.city.model import City, Population, material_of_code
+from rescue_des.city.model import City, Population, building_at_node, material_of_code
 from rescue_des.errors import MapFormatError, read_input
 
 RCR = "urn:roborescue:map:gml"
@@ -697,13 +697,7 @@ def _read_scenario(
             else:
                 if len(building_xy) == 0:
                     raise doc.error(elem, f"scenario:civilian location {loc}: the map has no building to put it in")
-                n = node_index[loc]
-                at = np.flatnonzero(entrance == n)
-                if len(at):
-                    placed.civilians.append(int(at[0]))
-                else:
-                    dist = np.linalg.norm(building_xy - node_xy[n], axis=1)
-                    placed.civilians.append(int(np.argmin(dist)))
+                placed.civilians.append(building_at_node(node_index[loc], entrance, building_xy, node_xy))
         else:
             node = node_index[loc] if area.kind == "road" else int(entrance[building_index[loc]])
             {

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rescue_des.city.model import City, Population, material_of_code
+from rescue_des.city.model import City, Population, building_at_node, material_of_code
 from rescue_des.errors import MapFormatError, read_input
 
 HEADER_INTS = 3
@@ -148,15 +148,6 @@ def _unique_across(folder: Path, node_ids: np.ndarray, road_ids: np.ndarray, bui
             both = np.intersect1d(a, b)
             if len(both):
                 raise MapFormatError(f"id {int(both[0])} is in both {name_a} and {name_b}", path=folder / name_b)
-
-
-def _building_at(node: int, entrance: np.ndarray, building_xy: np.ndarray, node_xy: np.ndarray) -> int:
-    """The building a civilian placed on a node goes into: the first whose entrance is that node,
-    else the one nearest to it (a GML civilian on a road area is placed by the same rule)."""
-    at = np.flatnonzero(entrance == node)
-    if len(at):
-        return int(at[0])
-    return int(np.argmin(np.linalg.norm(building_xy - node_xy[node], axis=1)))
 
 
 def read_buildings(path: Path) -> dict[str, object]:
@@ -337,7 +328,7 @@ def load_legacy(folder: str | Path) -> City:
                     f"line {lineno}: Civilian={ident}: the map has no building to put it in", path=gis_path
                 )
             at = node_index[ident] if ident in node_index else int(head[road_index[ident]])
-            groups[kind].append(_building_at(at, entrance, b["xy"], node_xy))
+            groups[kind].append(building_at_node(at, entrance, b["xy"], node_xy))
         else:
             if ident not in building_index:
                 raise MapFormatError(f"line {lineno}: {kind}={ident} is not a building of the map", path=gis_path)

@@ -18,6 +18,15 @@ if TYPE_CHECKING:
 MATERIAL_NAMES = ("wood", "steel", "concrete")
 
 
+def building_at_node(node: int, entrance: np.ndarray, building_xy: np.ndarray, node_xy: np.ndarray) -> int:
+    """The building a civilian placed on a node (or a road, or a GML road area) goes into, since
+    civilians here live in buildings: the first whose entrance is that node, else the nearest."""
+    at = np.flatnonzero(entrance == node)
+    if len(at):
+        return int(at[0])
+    return int(np.argmin(np.linalg.norm(building_xy - node_xy[node], axis=1)))
+
+
 def material_of_code(code) -> np.ndarray:
     """A map's building code as a material: 0 wood, 1 steel, anything else concrete (RCRS's fire
     simulator reads the codes so; its GIS clips GML codes to at most 2, negatives stay)."""
