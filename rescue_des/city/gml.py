@@ -21,9 +21,10 @@ How a GML map becomes a :class:`~rescue_des.city.model.City`:
 - **Buildings**: footprint = the ring of the area's edge nodes in order (each directed edge
   contributes its start node; ``-`` reverses an edge; a ring whose orientations do not chain is
   re-chained by shared end nodes), ``building_xy`` = polygon centroid (vertex mean if the area
-  is zero), floors = ``rcr:floors`` (default 1, at least 1), material = ``rcr:buildingcode``
-  (default 0): 0 wood, 1 steel, any other concrete (``model.material_of_code``). ``rcr:importance`` (default 1) is checked to be a number but
-  has no field in ``City``. The attributes may sit on the ``gml:Face`` (as RCRS writes them)
+  is zero), floors = ``rcr:floors`` (default 1, at least 1; kept as given, where RCRS's GIS caps
+  them at ``gis.map.max-floor``, 3 unless configured), material = ``rcr:buildingcode``
+  (default 0): 0 wood, 1 steel, any other concrete (``model.material_of_code``).
+  ``rcr:importance`` (default 1) is checked to be a number but has no field in ``City``. The attributes may sit on the ``gml:Face`` (as RCRS writes them)
   or on the ``rcr:building`` element.
 - **Entrance**: the node of the first road area that a passable edge of the building leads to
   (the building's own ``rcr:neighbour`` edges in order, then road areas listing the building).
