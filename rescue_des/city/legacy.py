@@ -15,7 +15,10 @@ or 1 (steel) is concrete. Nodes, roads and buildings share one id space (``gisin
 any of them by id alone), so an id in two files is an error. Where RCRS is laxer, this reader
 refuses on purpose: an unknown ``gisini.txt`` key (RCRS skips the line: a typo such as
 ``FireBrigde=`` would drop every brigade), a ``blockades.lst`` with more or fewer lines than
-roads, a block wider than its road (RCRS clamps it with a warning).
+roads, a block wider than its road (RCRS clamps it with a warning). One departure in what is
+read: a building's size is its footprint polygon's area, where RCRS's fire simulator takes the
+ground area ``building.bin`` stores (the same on Kobe, 13–18 % larger on the Virtual City; see
+the README's calibration notes).
 """
 
 from __future__ import annotations
