@@ -311,3 +311,61 @@ def test_a_pipe_given_as_an_input_file_is_refused_without_hanging(tmp_path):
 def test_reproduce_with_a_missing_scenario_makes_no_out_folder(cli, tmp_path):
     assert_one_line_error(cli("reproduce", "belbic", "--scenario", "nothere.toml", "--out", "rp"), "nothere.toml")
     assert not (tmp_path / "rp").exists()
+
+
+def _gml_map(folder: Path, scenario: str | None = None, gml: str | None = None) -> Path:
+    from tests.test_gml import TINY_AREAS, TINY_NODES, TINY_SCENARIO, make_gml, write_map
+
+    return write_map(folder, gml or make_gml(TINY_NODES, TINY_AREAS), scenario or TINY_SCENARIO)
+
+
+def _legacy_map(folder: Path, edit=None, without_blockades: bool = False) -> Path:
+    import numpy as np
+
+    write_legacy(make_tiny_city(), folder)
+    if without_blockades:  # road.bin's block field is read only without blockades.lst
+        (folder / "blockades.lst").unlink()
+    if edit is not None:
+        path, at, value = edit(folder)
+        ints = np.frombuffer(path.read_bytes(), "<i4").copy()
+        ints[at] = value
+        path.write_bytes(ints.tobytes())
+    return folder
+
+
+def _node_id_on_first_road(folder: Path):
+    import numpy as np
+
+    node_id = int(np.frombuffer((folder / "node.bin").read_bytes(), "<i4")[5])
+    return folder / "road.bin", 5, node_id
+
+
+@pytest.mark.parametrize(
+    "make, needles",
+    [
+        (
+            lambda d: _gml_map(d, scenario=TINY_AFTERSHOCK.format('scenario:time="1" scenario:intensity="0.5"')),
+            ["scenario.xml", "line 3", "time expects a cycle from 2"],
+        ),
+        (
+            lambda d: _gml_map(d, scenario=TINY_AFTERSHOCK.format('scenario:time="9" scenario:intensity="x"')),
+            ["scenario.xml", "intensity expects a number"],
+        ),
+        (
+            lambda d: _gml_map(d, gml='<?xml version="1.0"?>\n<Topology xmlns="http://www.opengis.net/app"/>\n'),
+            ["map.gml", "expected rcr:map", "Meijo"],
+        ),
+        (lambda d: _legacy_map(d, _node_id_on_first_road), ["road.bin", "is in both node.bin and road.bin"]),
+        (lambda d: _legacy_map(d, lambda f: (f / "road.bin", 15, -3), True), ["road.bin", "block -3 mm"]),
+    ],
+    ids=["aftershock at cycle 1", "aftershock intensity", "Meijo format", "id in two files", "negative block"],
+)
+def test_the_map_inputs_read_as_rcrs_reads_them_fail_in_one_line(cli, tmp_path, make, needles):
+    folder = make(tmp_path / "m")
+    assert_one_line_error(cli("map", "info", str(folder)), *needles)
+
+
+TINY_AFTERSHOCK = (
+    '<?xml version="1.0" encoding="UTF-8"?>\n<scenario:scenario xmlns:scenario="urn:roborescue:map:scenario">\n'
+    "  <scenario:aftershock {}/>\n</scenario:scenario>\n"
+)
