@@ -431,3 +431,27 @@ def test_killed_run_leaves_readable_files(tmp_path):
         warnings.simplefilter("ignore")  # "RRD file has no footer": expected after a kill
         table = rrd_table(rrd)
     assert 55 <= len(table[("score/legacy", False)]["Scalars:scalars"]) <= 61  # flushed every cycle
+
+
+def test_a_sink_that_first_fails_at_close_is_an_error():
+    """A disk that fills while a sink writes its footer leaves a file without its end marker:
+    ``close`` must say so (it swallowed that error once), and still close the other sinks."""
+    import errno
+
+    from rescue_des.errors import RecordingError
+
+    closed = []
+
+    class Footer:
+        path = "footer.mcap"
+
+        def close(self, complete):
+            raise OSError(errno.ENOSPC, "No space left on device")
+
+    class Fine:
+        def close(self, complete):
+            closed.append(complete)
+
+    with pytest.raises(RecordingError, match=r"footer\.mcap.*No space left"):
+        MultiSink([Footer(), Fine()]).close(True)
+    assert closed == [True]

@@ -107,15 +107,19 @@ class MultiSink:
             self._raise_write_error(k, exc)
 
     def close(self, complete: bool) -> None:
+        """Close every sink; the first new error is raised after all are closed. A sink that
+        already failed is closed quietly (its error was raised then), but one that first fails
+        here, writing its footer, is an error like any other: its file has no end marker."""
         errors = []
         for k, sink in enumerate(self.sinks):
+            failed_before = k in self._failed
             try:
                 try:
-                    sink.close(complete and k not in self._failed)
+                    sink.close(complete and not failed_before)
                 except (OSError, RuntimeError) as exc:
                     self._raise_write_error(k, exc)
             except Exception as exc:
-                if k not in self._failed or not isinstance(exc, RecordingError):
+                if not (failed_before and isinstance(exc, RecordingError)):
                     errors.append(exc)
         if errors:
             raise errors[0]
