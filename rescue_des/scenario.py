@@ -236,6 +236,14 @@ SETTABLE_KEYS = {
 }
 
 
+#: keys added after content hashes were first written (resumed landscapes and chains compare
+#: them): each is left out of the hash while at its default
+KEYS_ADDED_SINCE_HASHES: dict[tuple[str, str], object] = {
+    ("police", "knowledge"): "belief",
+    ("map", "use_map_aftershocks"): True,
+}
+
+
 class Scenario(_Section):
     # names recordings (recordings/NAME-SEED-POLICE.rrd): one file name, no folders
     name: Annotated[str, Field(min_length=1, max_length=200)] = DEFAULT_NAME
@@ -312,10 +320,9 @@ class Scenario(_Section):
         """The scenario's content, hashed: a resumed chain or landscape reuses a run only when
         this matches (a scenario file edited under the same name makes other runs)."""
         data = self.model_dump(mode="json")
-        if data["police"]["knowledge"] == "belief":  # the default, left out: hashes from before the key stay valid
-            del data["police"]["knowledge"]
-        if data["map"]["use_map_aftershocks"]:  # likewise
-            del data["map"]["use_map_aftershocks"]
+        for (section, key), default in KEYS_ADDED_SINCE_HASHES.items():
+            if data[section][key] == default:  # at its default, left out: older hashes stay valid
+                del data[section][key]
         content = json.dumps(data, sort_keys=True)
         return hashlib.sha256(content.encode()).hexdigest()
 
