@@ -26,14 +26,13 @@ from rescue_des.atomic import write_text_atomic
 from rescue_des.errors import CoefficientsError, read_input
 from rescue_des.json_input import MAX_JSON_BYTES, is_finite, read_json, shown
 from rescue_des.police.features import FEATURE_NAMES, N_FEATURES
+from rescue_des.police.learners.belbic import CHOSEN_RANGE, EP_WINDOW
 
 FORMAT = "rescue_des.coefficients"
 VERSION = 1
 METHODS = ("uniform", "expert", "belbic", "prl")
 LEARNING = ("belbic", "prl")  # the methods whose store carries learner state
 MATRICES = {"belbic": ("G_a", "G_o")}  # learner state that must be (8, 3) finite numbers
-EP_WINDOW = 3  # BELBIC keeps its last three Ep samples (a second difference)
-CHOSEN_RANGE = (0.0, 10.0)  # BELBIC's c_ik of the last decision, clipped so by on_decision
 MAX_COUNT = 2**53  # cycles and counts: exact as floats, so ∂²Ep/∂t² of stored cycles cannot overflow
 
 

@@ -50,6 +50,9 @@ import numpy as np
 
 from rescue_des.police.features import N_FEATURES
 
+EP_WINDOW = 3  # the last Ep samples kept: three make the second difference of the emotional cue
+CHOSEN_RANGE = (0.0, 10.0)  # the c_ik of the last decision, clipped to the features' range
+
 N_INPUTS = 3  # SI(i) = [αᵢ, αᵢ c_ik, V(k)]
 
 
@@ -86,7 +89,7 @@ def belbic_step(G_a: np.ndarray, G_o: np.ndarray, SI: np.ndarray, EC: float, k1:
 
 def second_derivative(ep: list[float], t: list[float]) -> float:
     """∂²Ep/∂t² from the last three samples; Ep₂ − 2Ep₁ + Ep₀ when they are one cycle apart."""
-    (e0, e1, e2), (t0, t1, t2) = ep[-3:], t[-3:]
+    (e0, e1, e2), (t0, t1, t2) = ep[-EP_WINDOW:], t[-EP_WINDOW:]
     return 2.0 * ((e2 - e1) / (t2 - t1) - (e1 - e0) / (t1 - t0)) / (t2 - t0)
 
 
@@ -118,7 +121,7 @@ class Belbic:
         return cls(config or BelbicConfig(), np.ones(N_FEATURES), zeros.copy(), zeros.copy())
 
     def on_decision(self, features: np.ndarray, chosen: int, value: float, cycle: int, path: int | None = None) -> None:
-        self.chosen = np.clip(np.nan_to_num(np.asarray(features, dtype=float)), 0.0, 10.0)
+        self.chosen = np.clip(np.nan_to_num(np.asarray(features, dtype=float)), *CHOSEN_RANGE)
         self.value = float(np.nan_to_num(value))
 
     def on_cycle(self, police, cycle: int) -> dict | None:
@@ -136,7 +139,7 @@ class Belbic:
         self.folded = max(self.folded, cycle - 1)
         score = float(police.own_score())
         ep = cfg.eta * score - self.Pr  # eq. 7
-        self.ep, self.ep_cycles = [*self.ep, ep][-3:], [*self.ep_cycles, cycle][-3:]
+        self.ep, self.ep_cycles = [*self.ep, ep][-EP_WINDOW:], [*self.ep_cycles, cycle][-EP_WINDOW:]
         if len(self.ep) < 3 or self.chosen is None:
             return None
         EC = float(np.clip(-cfg.gamma * second_derivative(self.ep, self.ep_cycles), -cfg.ec_clip, cfg.ec_clip))  # eq. 8
@@ -182,8 +185,8 @@ class Belbic:
         self.G_a = np.asarray(stored.get("G_a", np.zeros(shape)), dtype=float).reshape(shape)
         self.G_o = np.asarray(stored.get("G_o", np.zeros(shape)), dtype=float).reshape(shape)
         self.Pr = float(stored.get("Pr", 0.0))
-        self.ep = [float(x) for x in stored.get("ep", [])][-3:]
-        self.ep_cycles = [int(x) for x in stored.get("ep_cycles", [])][-3:]
+        self.ep = [float(x) for x in stored.get("ep", [])][-EP_WINDOW:]
+        self.ep_cycles = [int(x) for x in stored.get("ep_cycles", [])][-EP_WINDOW:]
         self.last_cycle = int(stored.get("last_cycle", -1))
         self.folded = int(stored.get("folded", -1))
         chosen = stored.get("chosen")
