@@ -15,7 +15,7 @@ from rescue_des.errors import CoefficientsError
 from rescue_des.json_input import is_finite, shown
 from rescue_des.police.coefficients import LEARNING
 from rescue_des.police.features import N_FEATURES
-from rescue_des.scenario import MAX_CYCLES, MAX_SEED, Scenario, load_scenario
+from rescue_des.scenario import MAX_CYCLES, MAX_SEED, Scenario, scenario_at
 
 RESPONDERS = ("all", "none")
 POLICE_MODES = ("uniform", "expert", "fixed", "belbic", "prl", "none")
@@ -36,12 +36,15 @@ def whole_number(name: str, value: Any, low: int, high: int) -> int:
 
 
 def as_scenario(scenario: Scenario | str | Path | None) -> Scenario:
-    """A ``Scenario`` from itself, a TOML path, or None (the embedded default)."""
+    """A ``Scenario`` from itself, a TOML path or map folder (``scenario_at``, as on the command
+    line), or None (the embedded default)."""
     if scenario is None or isinstance(scenario, str | Path):
-        return load_scenario(scenario)
+        return scenario_at(scenario)
     if isinstance(scenario, Scenario):
         return scenario
-    raise TypeError(f"scenario must be a Scenario, a path to a TOML file or None, not {type(scenario).__name__}")
+    raise TypeError(
+        f"scenario must be a Scenario, a path to a TOML file or map folder, or None, not {type(scenario).__name__}"
+    )
 
 
 def choice(name: str, value: Any, allowed: tuple[str, ...]) -> str:

@@ -18,7 +18,7 @@ import typer
 
 import rescue_des
 from rescue_des.errors import Interrupted, RescueDesError, UsageError
-from rescue_des.scenario import MAX_CYCLES, MAX_SEED
+from rescue_des.scenario import MAX_CYCLES, MAX_SEED, scenario_at
 
 #: bounds of the counts that only the command line gives (cycles and seeds share the scenario's)
 MAX_RUNS = 10_000
@@ -85,34 +85,12 @@ def _choice(option: str, value: str | None, choices: Sequence[str]) -> None:
         raise UsageError(f"{option}: expected {', '.join(choices[:-1])} or {choices[-1]}, got {value!r}")
 
 
-def scenario_for(target: Path | None):
-    """A scenario file, a map folder (the default scenario on that map), or None (the embedded default)."""
-    from rescue_des.city.load import detect_format
-    from rescue_des.errors import ScenarioError
-    from rescue_des.scenario import default_scenario, load_scenario
-
-    if target is None:
-        return default_scenario()
-    if target.is_dir():
-        fmt = detect_format(target)
-        return default_scenario().with_changes(
-            **{"name": target.resolve().name, "map.format": fmt, "map.path": str(target.resolve())}
-        )
-    if target.exists() and target.suffix.lower() != ".toml":
-        try:
-            detect_format(target.parent)
-        except RescueDesError:
-            raise ScenarioError("expected a scenario .toml or a map folder", path=target) from None
-        raise ScenarioError(f"is a file of the map folder {target.parent}; give the folder itself", path=target)
-    return load_scenario(target)
-
-
 def _prepared_from(target: Path | None):
     """A scenario file, a map folder, or None (the embedded default) → (scenario, prepared city, blocks)."""
     from rescue_des.city.load import load_city
     from rescue_des.city.prepared import prepare_city
 
-    scenario = scenario_for(target)
+    scenario = scenario_at(target)
     city = load_city(scenario)
     prepared = prepare_city(city, scenario.police.free_police, seed=scenario.map.generate.seed)
     blocks = city.initial_block_width
@@ -180,7 +158,7 @@ def run_cmd(
     _choice("--police", police, ("uniform", "expert", "belbic", "prl", "none"))
     _bounded("--cycles", cycles, 1, MAX_CYCLES)
     _bounded("--seed", seed, 0, MAX_SEED)
-    scen = scenario_for(scenario)
+    scen = scenario_at(scenario)
     run_seed = scen.run.seed if seed is None else seed
     method = police or scen.police.coefficients
     stored = None
@@ -292,7 +270,7 @@ def learn_cmd(
     _choice("--record", record, ("last", "all", "none"))
     if resume and force:
         raise UsageError("--resume and --force: give one (continue the chain in --out, or replace it)")
-    scen = scenario_for(scenario)
+    scen = scenario_at(scenario)
     check_output_folder(out, "--out")
     spec = ChainSpec(
         scen, method, runs, str(out), gamma=gamma, record=record, resume=resume, cycles=cycles, force=force
@@ -325,7 +303,9 @@ def reproduce_cmd(
     paper: Annotated[str, typer.Argument(metavar="PAPER", help="belbic | prl")],
     scenario: Annotated[
         list[Path] | None,
-        typer.Option(metavar="FILE", help="Scenario file (repeat for several; default: the papers' settings)."),
+        typer.Option(
+            metavar="FILE", help="Scenario file or map folder (repeat for several; default: the papers' settings)."
+        ),
     ] = None,
     runs: Annotated[int | None, typer.Option(metavar="N", help="Runs per chain (belbic 10, prl 15).")] = None,
     jobs: Annotated[int, typer.Option(metavar="N", help="Chains in parallel processes.")] = 2,
@@ -358,7 +338,7 @@ def reproduce_cmd(
     if paper == "belbic" and scenario and len(scenario) > 1:
         raise UsageError("--scenario: belbic takes one scenario")
     for file in scenario or []:  # a scenario that cannot be read is refused before --out is made
-        scenario_for(file)
+        scenario_at(file)
     folder = check_output_folder(out or Path("out") / paper, "--out")
     _reach_scheduler(scheduler)  # before --force deletes anything
     kw = dict(
@@ -427,7 +407,7 @@ def landscape_cmd(
     _bounded("--cycles", cycles, 1, MAX_CYCLES)
     if resume and force:
         raise UsageError("--resume and --force: give one (go on with the landscape in --out, or replace it)")
-    scen = scenario_for(scenario)
+    scen = scenario_at(scenario)
     rows = read_alpha_file(alphas) if alphas is not None else default_family()
     rows += store_rows(store or [])
     check_output_folder(out, "--out")

@@ -15,7 +15,7 @@ from rescue_des.atomic import write_json_atomic, write_text_atomic
 from rescue_des.experiment_plots import alpha_trajectory, learning_curve, method_boxes
 from rescue_des.experiments import ChainSpec, check_chain_folder, execute, paired, welch
 from rescue_des.papers import BELBIC_TABLE_I, PRL_TABLES
-from rescue_des.scenario import Scenario, load_scenario
+from rescue_des.scenario import Scenario, load_scenario, scenario_at
 
 REPO_SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 PRL_METHODS = (
@@ -121,7 +121,7 @@ def reproduce_belbic(
 ) -> str:
     """A BELBIC learning chain on the paper's setting; the score of each run beside Table I."""
     if scenario is not None:
-        scen, where = load_scenario(scenario), f"On {scenario}."
+        scen, where = scenario_at(scenario), f"On {scenario}."
     else:
         (scen,), where = papers_scenarios("belbic")
     common = dict(cycles=cycles, resume=resume, force=force)
@@ -240,7 +240,7 @@ def reproduce_prl(
 ) -> str:
     """The PRL paper's comparison: expert, uniform, PRL γ=0.2 and γ=0.05, ``runs`` runs each, per scenario."""
     if scenarios:
-        scens, where = [load_scenario(p) for p in scenarios], "On " + ", ".join(str(p) for p in scenarios) + "."
+        scens, where = [scenario_at(p) for p in scenarios], "On " + ", ".join(str(p) for p in scenarios) + "."
     else:
         scens, where = papers_scenarios("prl")
     specs = [replace(s, force=force) for s in prl_specs(scens, runs, out, record, cycles, resume)]

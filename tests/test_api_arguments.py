@@ -70,6 +70,15 @@ def test_a_scenario_path_is_read(tmp_path):
         run(42)
 
 
+def test_a_map_folder_is_read_as_on_the_command_line(tmp_path):
+    """``run(folder)`` is the default scenario on that map, as ``rescue-des run FOLDER``."""
+    from tests.test_gml import TINY_AREAS, TINY_NODES, make_gml, write_map
+
+    folder = write_map(tmp_path / "tiny", make_gml(TINY_NODES, TINY_AREAS))
+    result = run(folder, cycles=3)
+    assert result.cycles == 3 and result.scenario == "tiny"
+
+
 def test_a_simulation_runs_once(scenario):
     sim = engine.Simulation(scenario, seed=1, cycles=3)
     sim.run()

@@ -12,9 +12,8 @@ from rescue_des.city.cache import city_key, forget_cities, prepared_city
 from rescue_des.city.legacy_writer import write_legacy
 from rescue_des.city.load import load_city
 from rescue_des.city.prepared import prepare_city
-from rescue_des.cli import scenario_for
 from rescue_des.runner import run
-from rescue_des.scenario import default_scenario
+from rescue_des.scenario import default_scenario, scenario_at
 from tests.conftest import make_tiny_city
 
 CYCLES = 60
@@ -65,7 +64,7 @@ def test_only_an_equal_city_is_shared():
 def test_a_map_edited_on_disk_is_read_again(tmp_path):
     folder = tmp_path / "m"
     write_legacy(make_tiny_city(), folder)
-    scen = scenario_for(folder)
+    scen = scenario_at(folder)
     first = prepared_city(scen)
     assert prepared_city(scen) is first
     node_bin = folder / "node.bin"

@@ -71,6 +71,22 @@ def test_reproduce_belbic_small(cli, tmp_path):
     assert len(data["rows"]) == len(data["uniform_rows"]) == 2
 
 
+def test_reproduce_takes_a_map_folder_as_run_does(cli, tmp_path):
+    """``--scenario`` takes what ``run`` takes: a map folder runs the default scenario on it (it
+    passed the check before ``--out`` was made, and then failed as "not a file")."""
+    from tests.test_gml import TINY_AREAS, TINY_NODES, make_gml, write_map
+
+    folder = write_map(tmp_path / "tiny", make_gml(TINY_NODES, TINY_AREAS))
+    proc = cli(
+        "reproduce", "prl", "--scenario", str(folder), "--runs", "2", "--cycles", "5", "--jobs", "1",
+        "--record", "none", "--landscape-seeds", "0", "--out", str(tmp_path / "p"),
+    )  # fmt: skip
+    assert proc.code == 0, proc.err
+    assert f"On {folder}." in proc.out
+    data = json.loads((tmp_path / "p" / "results.json").read_text())
+    assert list(data["scenarios"]) == ["tiny"]
+
+
 @pytest.mark.parametrize(
     ("args", "needles"),
     [
