@@ -143,9 +143,7 @@ def _table(
 
 
 def _prop(topic: str, props: dict[str, dict], name: str, row: dict) -> dict:
-    if topic == "/events":
-        return checks.event_props(row)[0].get(name, {})
-    return props.get(name, {})
+    return checks.props_of(topic, row, props)[0].get(name, {})
 
 
 def _with(table: pa.Table, name: str, values: list, typ: pa.DataType | str) -> pa.Table:

@@ -75,7 +75,7 @@ MADE_FOR = ("city_key",)
 def check_prepared_for(prepared: PreparedCity, scenario: Scenario) -> None:
     """A prepared city made here for another scenario's map or population is refused (a run
     would report one scenario and simulate another); one made elsewhere is taken as it is."""
-    made_for = prepared._memo.get(MADE_FOR)
+    made_for = prepared.kept(MADE_FOR)
     if made_for is not None and made_for != city_key(scenario):
         raise ValueError(
             f"prepared was made for another map or population ({prepared.city.name!r}, "

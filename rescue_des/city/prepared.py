@@ -42,6 +42,11 @@ class PreparedCity:
             self._memo[key] = value
         return self._memo[key]
 
+    def kept(self, key: Hashable) -> Any:
+        """What ``memo`` keeps under ``key``, or None when nothing was made for it yet (a
+        question that must not build the table: ``city.cache`` asks what a city was made for)."""
+        return self._memo.get(key)
+
     def make_read_only(self) -> None:
         """Every array this prepared city holds, and every table it memoises from now on, cannot
         be written: a city shared by many runs (``city.cache``) that one run tried to change
