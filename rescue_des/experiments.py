@@ -18,7 +18,7 @@ import numpy as np
 
 from rescue_des.atomic import write_json_atomic
 from rescue_des.errors import Interrupted, OutputError, UsageError
-from rescue_des.json_input import MAX_FIGURE, is_figure, loads, shown
+from rescue_des.json_input import is_figure, loads, not_a_figure, shown
 from rescue_des.police.coefficients import LEARNING
 from rescue_des.police.features import N_FEATURES
 from rescue_des.scenario import Scenario
@@ -139,13 +139,9 @@ def _read_results(path: Path) -> dict:
                 path=path,
             )
         for name in ("seed", "score", *ROW_COUNTS):
-            whole = name != "score"
-            if not is_figure(row[name], whole):
-                what = "a whole number from 0" if whole else f"a number from {-MAX_FIGURE:g}"
-                raise OutputError(
-                    f"key '{key}.{name}': expected {what} to {MAX_FIGURE:g}, got {shown(row[name])}{_AGAIN}",
-                    path=path,
-                )
+            problem = not_a_figure(row[name], whole=name != "score")
+            if problem:
+                raise OutputError(f"key '{key}.{name}': {problem}{_AGAIN}", path=path)
         alpha = row.get("alpha_mean")
         if alpha is not None and not (
             isinstance(alpha, list) and len(alpha) == N_FEATURES and all(is_figure(a) for a in alpha)

@@ -88,6 +88,15 @@ def is_figure(value, whole: bool = False) -> bool:
     return (0 if whole else -MAX_FIGURE) <= value <= MAX_FIGURE  # exact for ints of any size
 
 
+def not_a_figure(value: Any, whole: bool = False) -> str | None:
+    """ "expected ..., got ..." for a value read back from a file that is not a run's figure
+    (``is_figure``), else None: every run log and results file says it alike."""
+    if is_figure(value, whole):
+        return None
+    what = "a whole number from 0" if whole else f"a number from {-MAX_FIGURE:g}"
+    return f"expected {what} to {MAX_FIGURE:g}, got {shown(value)}"
+
+
 def shown(value: Any) -> str:
     """A value read from a file, as it was written and short enough for a one-line error."""
     if isinstance(value, LongInt):
