@@ -45,6 +45,7 @@ SUMMARY_KEYS = {
     "score",
     "final",
     "messages",
+    "decision_sensitivity",
 }
 POLICE_KEYS = {
     "police_index",

@@ -82,6 +82,8 @@ def _print_tables(summary: dict, console) -> None:
     )
     console.print(at)
 
+    _print_sensitivity(summary["decision_sensitivity"], console)
+
     mt = Table(title="Messages")
     statuses = list(dict.fromkeys(s for v in summary["messages"].values() for s in v["status"] if s != "delivered"))
     for col in ("channel", "sent", "delivered", "dropped", "lost receivers", *statuses):
@@ -101,6 +103,34 @@ def _print_tables(summary: dict, console) -> None:
             "so delivered + dropped can differ from sent"
         )
     console.print(mt)
+
+
+def _print_sensitivity(sens: dict, console) -> None:
+    """What the police's choices turned on (``analysis.sensitivity``): a row per feature."""
+    from rich.table import Table
+
+    if not sens["scored"]:
+        return
+    st = Table(title="What the choices turned on")
+    for col in ("feature", "differs", "median spread", "α×5 changes", "α×0.05 changes"):
+        st.add_column(col, justify="left" if col == "feature" else "right")
+    for name, f in sens["features"].items():
+        st.add_row(
+            name,
+            f"{100 * f['differs']:.0f} %",
+            f"{f['median_spread']:.2f}",
+            *(f"{100 * f['changed'][k]:.0f} %" for k in ("x5", "x0.05")),
+        )
+    left_out = ", ".join(
+        f"{sens[k]} {k.replace('_', ' ')}" for k in ("single_candidate", "not_greedy", "unreadable") if sens[k]
+    )
+    st.caption = (
+        f"{sens['scored']} of {sens['decisions']} decisions, median {sens['median_candidates']:g} recorded candidates"
+        + (f" (left out: {left_out})" if left_out else "")
+        + "; differs: the feature is not the same for every candidate; changes: another candidate would have been "
+        "chosen with that feature's α so scaled (a lower bound: only the recorded top candidates count)"
+    )
+    console.print(st)
 
 
 def main(path: str | Path, as_json: bool = False, plots: Path | None = None) -> int:

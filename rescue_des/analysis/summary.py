@@ -12,6 +12,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 
 from rescue_des.analysis.recording import MESSAGE_STATUSES, SCORE_COLUMNS, Recording, as_recording
+from rescue_des.analysis.sensitivity import decision_sensitivity
 from rescue_des.errors import RecordingError
 from rescue_des.police.features import FEATURE_NAMES
 
@@ -184,7 +185,9 @@ def summarize(rec: Recording | str | Path, city: Any = None) -> dict:
     delivered (any other status) + receivers in reach that missed a delivered one (``lost``; so
     ``dropped`` mixes messages and receptions), and the ``status`` counts.
     ``score``: the curve as columns ``cycle, score, score_rsl21, civilians_alive``; ``final``: its
-    last row. ``rows``: rows per table.
+    last row. ``rows``: rows per table. ``decision_sensitivity``: how often each feature told the
+    candidates apart and how often α × 5 or × 0.05 on it would have changed the choice
+    (``analysis.sensitivity``).
     """
     rec = as_recording(rec, "summarize")
     road_path = _road_path_of(city, rec) if city is not None else rec.road_path()
@@ -219,6 +222,11 @@ def summarize(rec: Recording | str | Path, city: Any = None) -> dict:
         "score": score,
         "final": final,
         "messages": message_summary(rec),
+        "decision_sensitivity": decision_sensitivity(
+            rec.decisions.select(["alpha", "candidates", "features", "chosen_path"]).to_pylist()
+            if rec.decisions.num_rows
+            else []
+        ),
     }
 
 
