@@ -39,14 +39,21 @@ def test_shares_are_over_the_scored_decisions_and_the_rest_is_counted_apart():
     firm = decision([2, 3], [feats(9, 7.5), feats(1, 0)], chosen=2)  # best under every scaling tried
     explored = decision([2, 3], [feats(9, 7.5), feats(1, 0)], chosen=3)  # not the best of its values
     single = decision([5], [feats(3)], chosen=5)
-    broken = {"alpha": ONES, "candidates": [1, 2], "features": [feats(1)], "chosen_path": 1}  # ragged
-    out = decision_sensitivity([changing, firm, explored, single, broken])
+    broken = [
+        {"alpha": ONES, "candidates": [1, 2], "features": [feats(1)], "chosen_path": 1},  # ragged
+        decision([1, 2], [feats(1), [1, 2]], chosen=1),  # a short feature row
+        decision([1, 2], [feats(1), feats(2)], chosen=9),  # the chosen path not among the recorded
+        decision([1, 2], [feats(10**400), feats(2)], chosen=1),  # beyond any float
+        decision([1, 2], [feats(1), feats(2)], chosen=1, alpha=["a"] * 8),
+        {"candidates": [1, 2], "features": [feats(1), feats(2)], "chosen_path": 1},  # no α
+    ]
+    out = decision_sensitivity([changing, firm, explored, single, *broken])
     assert (out["decisions"], out["scored"], out["not_greedy"], out["single_candidate"], out["unreadable"]) == (
-        5,
+        4 + len(broken),
         2,
         1,
         1,
-        1,
+        len(broken),
     )
     assert out["features"]["self_distance"]["changed"]["x5"] == 0.5
 

@@ -37,7 +37,7 @@ def _decision_arrays(row: dict) -> tuple[np.ndarray, np.ndarray, int] | None:
     try:
         a = np.asarray(alpha, float)
         c = np.asarray(feats, float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # not numbers, ragged, or an integer beyond any float
         return None
     if (
         a.shape != (N_FEATURES,)
