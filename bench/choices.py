@@ -2,9 +2,10 @@
 
 Runs the scenario on each seed with α = 1 (or ``--police``), records MCAP into a temporary
 folder, and pools the decisions of every run through ``analysis.sensitivity``: per feature, the
-share of decisions in which it tells the candidates apart, and how often its α × 5 or × 0.05
-would have changed the choice; and the share of decisions in which any need feature (locked or
-buried agents, civilians, requests) tells them apart.
+share of the scored decisions in which it tells the candidates apart, and how often its α × 5
+or × 0.05 would have changed the choice; the share of them in which any need feature (locked or
+buried agents, civilians, requests) tells them apart; and the share of the readable decisions
+with five or more candidates (the recording keeps the top five).
 
     python bench/choices.py [SCENARIO ...] [--seeds 5] [--police uniform]
 """
@@ -15,13 +16,11 @@ import argparse
 import tempfile
 from pathlib import Path
 
-import numpy as np
-
 from rescue_des import analysis, run
 from rescue_des.analysis.sensitivity import decision_sensitivity
+from rescue_des.city.load import scenario_at
 from rescue_des.errors import RescueDesError
 from rescue_des.police.features import FEATURE_NAMES
-from rescue_des.scenario import scenario_at
 
 REPO = Path(__file__).resolve().parents[1]
 NEEDS = FEATURE_NAMES[3:]  # the counts: ambulances, fire brigades, police, civilians, requests
@@ -38,13 +37,13 @@ def pooled_rows(scenario, seeds: range, police: str, folder: Path) -> list[dict]
     return rows
 
 
-def any_need_differs(rows: list[dict]) -> tuple[float, float]:
-    """(share of decisions with two or more recorded candidates in which a need feature differs,
-    share of all decisions with five recorded: the recording's cap, so five or more candidates)."""
-    full = [len(r["features"] or ()) >= 5 for r in rows]
-    spreads = [np.ptp(np.asarray(r["features"], float), axis=0) for r in rows if len(r["features"] or ()) >= 2]
-    need = [bool((s[3:] > 1e-4).any()) for s in spreads]
-    return (float(np.mean(need)) if need else float("nan")), (float(np.mean(full)) if full else float("nan"))
+def share_at_cap(recorded: dict[str, int]) -> float:
+    """Share of the readable decisions that recorded as many candidates as any (the cap: that
+    many or more)."""
+    if not recorded:
+        return float("nan")
+    cap = max(recorded, key=int)
+    return recorded[cap] / sum(recorded.values())
 
 
 def main() -> None:
@@ -57,13 +56,13 @@ def main() -> None:
     args = ap.parse_args()
     targets = args.scenarios or [REPO / "scenarios" / "vc2006.toml", REPO / "scenarios" / "vc2006_belbic.toml", None]
     print(
-        "| scenario (scored decisions) | five or more candidates | "
+        "| scenario | decisions (scored) | five or more candidates (of the readable) | "
         + " | ".join(f"{f} ×5 / ×0.05" for f in FEATURE_NAMES[:3])
         + " | differs: "
         + ", ".join(NEEDS)
         + " | any need differs |"
     )
-    print("| --- " * 7 + "|")
+    print("| --- " * 8 + "|")
     with tempfile.TemporaryDirectory() as tmp:
         for target in targets:
             try:
@@ -74,7 +73,7 @@ def main() -> None:
                 continue
             s = decision_sensitivity(rows)
             f = s["features"]
-            need, full = any_need_differs(rows)
+            full = share_at_cap(s["recorded_candidates"])
 
             def pct(x):
                 return "–" if x is None else f"{100 * x:.0f} %"
@@ -83,7 +82,11 @@ def main() -> None:
                 f"{pct(f[n]['changed']['x5'])} / {pct(f[n]['changed']['x0.05'])}" for n in FEATURE_NAMES[:3]
             )
             needs = ", ".join(pct(f[n]["differs"]) for n in NEEDS)
-            print(f"| {scenario.name} ({s['scored']}) | {pct(full)} | {dist} | {needs} | {pct(need)} |", flush=True)
+            print(
+                f"| {scenario.name} | {s['decisions']} ({s['scored']}) | {pct(full)} | {dist} | {needs} "
+                f"| {pct(s['needs_differ'])} |",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

@@ -11,11 +11,12 @@ from typing import Any
 
 import numpy as np
 
+from rescue_des.city.load import scenario_at
 from rescue_des.errors import CoefficientsError
 from rescue_des.json_input import is_finite, shown
 from rescue_des.police.coefficients import LEARNING
 from rescue_des.police.features import N_FEATURES
-from rescue_des.scenario import MAX_CYCLES, MAX_SEED, Scenario, scenario_at
+from rescue_des.scenario import MAX_CYCLES, MAX_SEED, Scenario
 
 RESPONDERS = ("all", "none")
 POLICE_MODES = ("uniform", "expert", "fixed", "belbic", "prl", "none")

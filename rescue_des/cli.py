@@ -17,8 +17,9 @@ from typing import Annotated
 import typer
 
 import rescue_des
+from rescue_des.city.load import scenario_at
 from rescue_des.errors import Interrupted, RescueDesError, UsageError
-from rescue_des.scenario import MAX_CYCLES, MAX_SEED, scenario_at
+from rescue_des.scenario import MAX_CYCLES, MAX_SEED
 
 #: bounds of the counts that only the command line gives (cycles and seeds share the scenario's)
 MAX_RUNS = 10_000
@@ -324,7 +325,7 @@ def reproduce_cmd(
 ) -> None:
     """Reproduce a paper's table: our figures beside the paper's (labelled)."""
     from rescue_des.atomic import check_output_folder
-    from rescue_des.reproduce import reproduce_belbic, reproduce_prl
+    from rescue_des.reproduce import distinct_names, reproduce_belbic, reproduce_prl
 
     _choice("PAPER", paper, ("belbic", "prl"))
     _bounded("--runs", runs, 2, MAX_RUNS)
@@ -337,8 +338,8 @@ def reproduce_cmd(
         raise UsageError("--resume and --force: give one (continue the chains in --out, or replace them)")
     if paper == "belbic" and scenario and len(scenario) > 1:
         raise UsageError("--scenario: belbic takes one scenario")
-    for file in scenario or []:  # a scenario that cannot be read is refused before --out is made
-        scenario_at(file)
+    # a scenario that cannot be read, or two of one name, are refused before --out is made
+    distinct_names([scenario_at(file) for file in scenario or []], scenario or [])
     folder = check_output_folder(out or Path("out") / paper, "--out")
     _reach_scheduler(scheduler)  # before --force deletes anything
     kw = dict(

@@ -18,7 +18,7 @@ import numpy as np
 
 from rescue_des.atomic import write_json_atomic
 from rescue_des.errors import Interrupted, OutputError, UsageError
-from rescue_des.json_input import is_figure, loads, not_a_figure, shown
+from rescue_des.json_input import figure_problem, is_figure, loads, shown
 from rescue_des.police.coefficients import LEARNING
 from rescue_des.police.features import N_FEATURES
 from rescue_des.scenario import Scenario
@@ -139,7 +139,7 @@ def _read_results(path: Path) -> dict:
                 path=path,
             )
         for name in ("seed", "score", *ROW_COUNTS):
-            problem = not_a_figure(row[name], whole=name != "score")
+            problem = figure_problem(row[name], whole=name != "score")
             if problem:
                 raise OutputError(f"key '{key}.{name}': {problem}{_AGAIN}", path=path)
         alpha = row.get("alpha_mean")

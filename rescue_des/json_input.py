@@ -88,9 +88,9 @@ def is_figure(value, whole: bool = False) -> bool:
     return (0 if whole else -MAX_FIGURE) <= value <= MAX_FIGURE  # exact for ints of any size
 
 
-def not_a_figure(value: Any, whole: bool = False) -> str | None:
-    """ "expected ..., got ..." for a value read back from a file that is not a run's figure
-    (``is_figure``), else None: every run log and results file says it alike."""
+def figure_problem(value: Any, whole: bool = False) -> str | None:
+    """What is wrong with a value read back from a file as a run's figure (``is_figure``), as
+    "expected ..., got ...", else None: a landscape's run log and a chain's results say it alike."""
     if is_figure(value, whole):
         return None
     what = "a whole number from 0" if whole else f"a number from {-MAX_FIGURE:g}"

@@ -38,7 +38,7 @@ import numpy as np
 
 from rescue_des.atomic import save_figure, write_json_atomic, write_text_atomic
 from rescue_des.errors import OutputError, RescueDesError, read_input
-from rescue_des.json_input import MAX_JSON_BYTES, is_figure, loads, not_a_figure, read_json, shown
+from rescue_des.json_input import MAX_JSON_BYTES, figure_problem, is_figure, loads, read_json, shown
 from rescue_des.police.features import FEATURE_NAMES, N_FEATURES
 from rescue_des.police.learners.fixed import EXPERT_ALPHA
 from rescue_des.scenario import Scenario
@@ -452,7 +452,7 @@ def _run_record(line: bytes) -> dict:
     if not isinstance(entry["key"], str):
         raise ValueError(f"key 'key': expected a string, got {shown(entry['key'])}")
     for name in RUN_FIELDS[1:]:
-        problem = not_a_figure(entry[name])
+        problem = figure_problem(entry[name])
         if problem:
             raise ValueError(f"key {name!r}: {problem}")
     return entry

@@ -12,10 +12,12 @@ from pathlib import Path
 import numpy as np
 
 from rescue_des.atomic import write_json_atomic, write_text_atomic
+from rescue_des.city.load import scenario_at
+from rescue_des.errors import UsageError
 from rescue_des.experiment_plots import alpha_trajectory, learning_curve, method_boxes
 from rescue_des.experiments import ChainSpec, check_chain_folder, execute, paired, welch
 from rescue_des.papers import BELBIC_TABLE_I, PRL_TABLES
-from rescue_des.scenario import Scenario, load_scenario, scenario_at
+from rescue_des.scenario import Scenario, load_scenario
 
 REPO_SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 PRL_METHODS = (
@@ -226,6 +228,19 @@ def prl_specs(
     return specs
 
 
+def distinct_names(scenarios: list[Scenario], given: list) -> None:
+    """Each scenario's chains go in ``out/chains/NAME``: two of one name (``given``: where each
+    came from) would share them, so they are refused in one line."""
+    named: dict[str, object] = {}
+    for scen, where in zip(scenarios, given, strict=True):
+        if scen.name in named:
+            raise UsageError(
+                f"--scenario: {named[scen.name]} and {where} are both named {scen.name!r}, and each scenario's "
+                "chains go in a folder of its name: give one a scenario file with another name"
+            )
+        named[scen.name] = where
+
+
 def reproduce_prl(
     out: Path,
     scenarios: list[Path] | None = None,
@@ -241,6 +256,7 @@ def reproduce_prl(
     """The PRL paper's comparison: expert, uniform, PRL γ=0.2 and γ=0.05, ``runs`` runs each, per scenario."""
     if scenarios:
         scens, where = [scenario_at(p) for p in scenarios], "On " + ", ".join(str(p) for p in scenarios) + "."
+        distinct_names(scens, scenarios)
     else:
         scens, where = papers_scenarios("prl")
     specs = [replace(s, force=force) for s in prl_specs(scens, runs, out, record, cycles, resume)]

@@ -400,30 +400,6 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
     return with_resolved_map(scenario)
 
 
-def scenario_at(target: str | Path | None) -> Scenario:
-    """What the command line means by a scenario: a scenario file, a map folder (the default
-    scenario on that map, named after the folder), or None (the embedded default). A file of a
-    map folder, or any other file that is not ``.toml``, is refused naming what was expected."""
-    from rescue_des.city.load import detect_format
-    from rescue_des.errors import RescueDesError
-
-    if target is None:
-        return default_scenario()
-    target = Path(target)
-    if target.is_dir():
-        fmt = detect_format(target)
-        return default_scenario().with_changes(
-            **{"name": target.resolve().name, "map.format": fmt, "map.path": str(target.resolve())}
-        )
-    if target.exists() and target.suffix.lower() != ".toml":
-        try:
-            detect_format(target.parent)
-        except RescueDesError:
-            raise ScenarioError("expected a scenario .toml or a map folder", path=target) from None
-        raise ScenarioError(f"is a file of the map folder {target.parent}; give the folder itself", path=target)
-    return load_scenario(target)
-
-
 def with_resolved_map(scenario: Scenario) -> Scenario:
     """The scenario with its map folder made absolute when the search path finds it
     (``city.mapsearch``); unchanged otherwise: the map loader then names every place it looked."""

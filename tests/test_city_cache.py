@@ -10,10 +10,10 @@ import pytest
 
 from rescue_des.city.cache import city_key, forget_cities, prepared_city
 from rescue_des.city.legacy_writer import write_legacy
-from rescue_des.city.load import load_city
+from rescue_des.city.load import load_city, scenario_at
 from rescue_des.city.prepared import prepare_city
 from rescue_des.runner import run
-from rescue_des.scenario import default_scenario, scenario_at
+from rescue_des.scenario import default_scenario
 from tests.conftest import make_tiny_city
 
 CYCLES = 60

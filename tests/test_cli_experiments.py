@@ -87,6 +87,29 @@ def test_reproduce_takes_a_map_folder_as_run_does(cli, tmp_path):
     assert list(data["scenarios"]) == ["tiny"]
 
 
+def test_reproduce_refuses_two_scenarios_of_one_name_before_out(cli, tmp_path):
+    """Two scenarios named alike would share out/chains/NAME: one line, exit 2, no --out made."""
+    for folder in ("a", "b"):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "city.toml").write_text("[run]\ncycles = 3\n")
+    out = tmp_path / "p"
+    one_line_error(
+        cli(
+            "reproduce",
+            "prl",
+            "--scenario",
+            str(tmp_path / "a" / "city.toml"),
+            "--scenario",
+            str(tmp_path / "b" / "city.toml"),
+            "--out",
+            str(out),
+        ),
+        "--scenario",
+        "'city'",
+    )
+    assert not out.exists()
+
+
 @pytest.mark.parametrize(
     ("args", "needles"),
     [

@@ -205,7 +205,7 @@ def test_a_map_from_files_clears_at_rcrs_rate():
     gml = SHARED_MAPS / "test-gml"
     if not gml.exists():
         pytest.skip(f"{gml} not found (the shared sample maps are not beside this checkout)")
-    from rescue_des.scenario import scenario_at
+    from rescue_des.city.load import scenario_at
 
     sim = Simulation(scenario_at(gml), seed=1, cycles=1)  # a map folder: the default scenario on it
     assert sim.live["police.clear_rate"] == 10.0

@@ -25,7 +25,8 @@ def test_a_choice_changes_only_where_another_weight_would_prefer_another():
     and requests ×5 keep 7. A feature equal on both (fire 3) changes nothing either way."""
     rows = [decision([7, 4], [feats(7, 7.5, 3), feats(9, 0, 3)], chosen=7)]
     out = decision_sensitivity(rows)
-    assert out["scored"] == 1 and out["median_candidates"] == 2
+    assert out["scored"] == 1 and out["median_candidates"] == 2 and out["needs_differ"] == 1.0
+    assert out["recorded_candidates"] == {"2": 1}
     f = out["features"]
     assert f["self_distance"]["changed"] == {"x5": 1.0, "x0.05": 0.0}
     assert f["requests"]["changed"] == {"x5": 0.0, "x0.05": 1.0}
@@ -45,6 +46,7 @@ def test_shares_are_over_the_scored_decisions_and_the_rest_is_counted_apart():
         decision([1, 2], [feats(1), feats(2)], chosen=9),  # the chosen path not among the recorded
         decision([1, 2], [feats(10**400), feats(2)], chosen=1),  # beyond any float
         decision([1, 2], [feats(1), feats(2)], chosen=1, alpha=["a"] * 8),
+        decision([1, 2], [feats(1e300), feats(2)], chosen=1),  # finite, but its values would overflow
         {"candidates": [1, 2], "features": [feats(1), feats(2)], "chosen_path": 1},  # no α
     ]
     out = decision_sensitivity([changing, firm, explored, single, *broken])
@@ -56,15 +58,20 @@ def test_shares_are_over_the_scored_decisions_and_the_rest_is_counted_apart():
         len(broken),
     )
     assert out["features"]["self_distance"]["changed"]["x5"] == 0.5
+    assert out["recorded_candidates"] == {"1": 1, "2": 3}  # the readable ones: single, and three of two
 
 
-def test_ties_within_the_recorded_rounding_are_no_change():
-    """Two candidates whose values differ by less than the features' 4-decimal rounding: the
-    recorded choice (the first of equals) stands under every scaling."""
-    rows = [decision([1, 2], [feats(5.00002), feats(5.0)], chosen=1)]
+def test_values_apart_by_less_than_the_recorded_rounding_are_a_tie():
+    """The chosen candidate's recorded value is one recorded unit (1e-4) below the other's: less
+    than the 4-decimal rounding of eight features could account for, so it was (up to rounding)
+    the best of its values, and no scaling tried makes the other beyond doubt better either."""
+    rows = [decision([1, 2], [feats(5.0), feats(5.0001)], chosen=1)]
     out = decision_sensitivity(rows)
-    assert out["scored"] == 1
+    assert out["scored"] == 1 and out["not_greedy"] == 0
+    assert out["features"]["self_distance"]["differs"] == 1.0  # one recorded unit apart is "differs"
     assert all(v == 0.0 for f in out["features"].values() for v in f["changed"].values())
+    beyond = decision_sensitivity([decision([1, 2], [feats(5.0), feats(5.01)], chosen=1)])
+    assert beyond["not_greedy"] == 1  # 0.01 is beyond rounding: the choice was not the best
 
 
 def test_no_decisions_give_empty_figures():
@@ -90,3 +97,22 @@ def test_a_recorded_run_is_scored_and_printed(tmp_path, capsys):
 
     assert main(mcap) == 0
     assert "What the choices turned on" in capsys.readouterr().out
+
+
+def test_one_odd_decision_in_a_file_leaves_the_others_scored(tmp_path):
+    """A decision whose feature is an integer beyond any float (valid JSON, valid for the schema)
+    makes the loader keep the whole column as JSON text: that decision cannot be scored, every
+    other one still is."""
+    from rescue_des.record.mcap_read import read_mcap_content
+    from tests.test_analysis import write_mcap
+
+    mcap = tmp_path / "r.mcap"
+    run(None, seed=1, cycles=60, mcap=mcap)
+    before = analysis.summarize(mcap)["decision_sensitivity"]
+    content = read_mcap_content(mcap)
+    decisions = content.messages["/decision"]
+    first_scored = next(i for i, d in enumerate(decisions) if len(d["candidates"]) >= 2)
+    decisions[first_scored]["features"][0][0] = 10**400
+    odd = write_mcap(tmp_path / "odd.mcap", {"/decision": decisions}, content.metadata["rescue_des"])
+    after = analysis.summarize(odd)["decision_sensitivity"]
+    assert after["unreadable"] == 1 and after["scored"] == before["scored"] - 1 > 0

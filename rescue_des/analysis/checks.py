@@ -162,7 +162,7 @@ def event_props(row: dict) -> tuple[dict[str, dict], tuple[str, ...]]:
     return _EVENT_PROPS[key]
 
 
-def props_of(topic: str, row: dict, props: dict[str, dict] | None) -> tuple[dict[str, dict], tuple[str, ...]]:
+def props_and_required(topic: str, row: dict, props: dict[str, dict] | None) -> tuple[dict[str, dict], tuple[str, ...]]:
     """A message's properties and required fields: its topic's, but an /events row's are its kind's."""
     if topic == "/events":
         return event_props(row)
@@ -172,7 +172,7 @@ def props_of(topic: str, row: dict, props: dict[str, dict] | None) -> tuple[dict
 def first_problem(rows: list[dict], topic: str, props: dict[str, dict] | None) -> BadMessage | None:
     """The first message of ``rows`` with a problem, as one line naming it and its field(s)."""
     for i, row in enumerate(rows):
-        problems = row_problems(row, *props_of(topic, row, props))
+        problems = row_problems(row, *props_and_required(topic, row, props))
         if problems:
             (name, text), rest = problems[0], problems[1:]
             more = ""

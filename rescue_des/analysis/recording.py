@@ -143,7 +143,7 @@ def _table(
 
 
 def _prop(topic: str, props: dict[str, dict], name: str, row: dict) -> dict:
-    return checks.props_of(topic, row, props)[0].get(name, {})
+    return checks.props_and_required(topic, row, props)[0].get(name, {})
 
 
 def _with(table: pa.Table, name: str, values: list, typ: pa.DataType | str) -> pa.Table:

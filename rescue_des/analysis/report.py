@@ -109,7 +109,14 @@ def _print_sensitivity(sens: dict, console) -> None:
     """What the police's choices turned on (``analysis.sensitivity``): a row per feature."""
     from rich.table import Table
 
+    left_out = ", ".join(
+        f"{sens[k]} {k.replace('_', ' ')}" for k in ("single_candidate", "not_greedy", "unreadable") if sens[k]
+    )
     if not sens["scored"]:
+        if sens["decisions"]:
+            console.print(
+                f"What the choices turned on: no decision of {sens['decisions']} could be scored ({left_out})"
+            )
         return
     st = Table(title="What the choices turned on")
     for col in ("feature", "differs", "median spread", "α×5 changes", "α×0.05 changes"):
@@ -121,12 +128,10 @@ def _print_sensitivity(sens: dict, console) -> None:
             f"{f['median_spread']:.2f}",
             *(f"{100 * f['changed'][k]:.0f} %" for k in ("x5", "x0.05")),
         )
-    left_out = ", ".join(
-        f"{sens[k]} {k.replace('_', ' ')}" for k in ("single_candidate", "not_greedy", "unreadable") if sens[k]
-    )
     st.caption = (
         f"{sens['scored']} of {sens['decisions']} decisions, median {sens['median_candidates']:g} recorded candidates"
         + (f" (left out: {left_out})" if left_out else "")
+        + f"; a need feature differs in {100 * sens['needs_differ']:.0f} %"
         + "; differs: the feature is not the same for every candidate; changes: another candidate would have been "
         "chosen with that feature's α so scaled (a lower bound: only the recorded top candidates count)"
     )

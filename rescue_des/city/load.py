@@ -11,8 +11,8 @@ from dataclasses import replace
 from pathlib import Path
 
 from rescue_des.city.model import City
-from rescue_des.errors import MapFormatError, ScenarioError
-from rescue_des.scenario import Scenario
+from rescue_des.errors import MapFormatError, RescueDesError, ScenarioError
+from rescue_des.scenario import Scenario, default_scenario, load_scenario
 
 #: population kinds a scenario's ``[population.keep]`` may thin, with the file that lists them
 KEEP_KINDS = ("civilians", "fire_brigades", "police_forces", "ambulance_teams", "fire_points")
@@ -122,3 +122,24 @@ def keep_population(city: City, scenario: Scenario) -> City:
             )
         changes[kind] = have[:n]
     return replace(city, population=replace(city.population, **changes)) if changes else city
+
+
+def scenario_at(target: str | Path | None) -> Scenario:
+    """What the command line means by a scenario: a scenario file, a map folder (the default
+    scenario on that map, named after the folder), or None (the embedded default). A file of a
+    map folder, or any other file that is not ``.toml``, is refused naming what was expected."""
+    if target is None:
+        return default_scenario()
+    target = Path(target)
+    if target.is_dir():
+        fmt = detect_format(target)
+        return default_scenario().with_changes(
+            **{"name": target.resolve().name, "map.format": fmt, "map.path": str(target.resolve())}
+        )
+    if target.exists() and target.suffix.lower() != ".toml":
+        try:
+            detect_format(target.parent)
+        except RescueDesError:
+            raise ScenarioError("expected a scenario .toml or a map folder", path=target) from None
+        raise ScenarioError(f"is a file of the map folder {target.parent}; give the folder itself", path=target)
+    return load_scenario(target)
