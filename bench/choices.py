@@ -7,7 +7,11 @@ or × 0.05 would have changed the choice; the share of them in which any need fe
 buried agents, civilians, requests) tells them apart; and the share of the readable decisions
 with five or more candidates (the recording keeps the top five).
 
-    python bench/choices.py [SCENARIO ...] [--seeds 5] [--police uniform]
+With ``--alphas FILE`` (an α file, as ``landscape --alphas`` takes) or ``--alphas family`` (the
+landscape's default family), it also prints, per α row, the share of the recorded choices that
+row's α would have changed (``analysis.sensitivity.changed_by``).
+
+    python bench/choices.py [SCENARIO ...] [--seeds 5] [--police uniform] [--alphas FILE|family]
 """
 
 from __future__ import annotations
@@ -17,9 +21,10 @@ import tempfile
 from pathlib import Path
 
 from rescue_des import analysis, run
-from rescue_des.analysis.sensitivity import decision_sensitivity
+from rescue_des.analysis.sensitivity import changed_by, decision_sensitivity
 from rescue_des.city.load import scenario_at
 from rescue_des.errors import RescueDesError
+from rescue_des.landscape import default_family, read_alpha_file
 from rescue_des.police.features import FEATURE_NAMES
 
 REPO = Path(__file__).resolve().parents[1]
@@ -53,7 +58,16 @@ def main() -> None:
     )
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--police", default="uniform")
+    ap.add_argument(
+        "--alphas",
+        metavar="FILE",
+        help="an α file (as landscape --alphas), or 'family' for the landscape's default family: "
+        "print, per row, the share of the recorded choices its α would have changed",
+    )
     args = ap.parse_args()
+    alpha_rows = None
+    if args.alphas:
+        alpha_rows = default_family() if args.alphas == "family" else read_alpha_file(args.alphas)
     targets = args.scenarios or [REPO / "scenarios" / "vc2006.toml", REPO / "scenarios" / "vc2006_belbic.toml", None]
     print(
         "| scenario | decisions (scored) | five or more candidates (of the readable) | "
@@ -63,6 +77,11 @@ def main() -> None:
         + " | any need differs |"
     )
     print("| --- " * 8 + "|")
+    changes: list[tuple[str, dict[str, float | None]]] = []
+
+    def pct(x):
+        return "–" if x is None else f"{100 * x:.0f} %"
+
     with tempfile.TemporaryDirectory() as tmp:
         for target in targets:
             try:
@@ -75,9 +94,6 @@ def main() -> None:
             f = s["features"]
             full = share_at_cap(s["recorded_candidates"])
 
-            def pct(x):
-                return "–" if x is None else f"{100 * x:.0f} %"
-
             dist = " | ".join(
                 f"{pct(f[n]['changed']['x5'])} / {pct(f[n]['changed']['x0.05'])}" for n in FEATURE_NAMES[:3]
             )
@@ -87,6 +103,14 @@ def main() -> None:
                 f"| {pct(s['needs_differ'])} |",
                 flush=True,
             )
+            if alpha_rows:
+                changes.append((scenario.name, {r.name: changed_by(rows, r.alpha)["changed"] for r in alpha_rows}))
+    if alpha_rows:
+        print()
+        print("| α row | " + " | ".join(f"{name}: choices changed" for name, _ in changes) + " |")
+        print("| --- " * (1 + len(changes)) + "|")
+        for r in alpha_rows:
+            print(f"| {r.name} | " + " | ".join(pct(shares[r.name]) for _, shares in changes) + " |")
 
 
 if __name__ == "__main__":

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from rescue_des import analysis, run
-from rescue_des.analysis.sensitivity import decision_sensitivity
+from rescue_des.analysis.sensitivity import changed_by, decision_sensitivity
 from rescue_des.police.features import FEATURE_NAMES
 
 ONES = [1.0] * 8
@@ -116,3 +116,38 @@ def test_one_odd_decision_in_a_file_leaves_the_others_scored(tmp_path):
     odd = write_mcap(tmp_path / "odd.mcap", {"/decision": decisions}, content.metadata["rescue_des"])
     after = analysis.summarize(odd)["decision_sensitivity"]
     assert after["unreadable"] == 1 and after["scored"] == before["scored"] - 1 > 0
+
+
+def test_a_whole_alpha_changes_the_choices_it_would_make_otherwise():
+    changing = decision([7, 4], [feats(7, 7.5), feats(9, 0)], chosen=7)  # self ×5 takes 4
+    firm = decision([2, 3], [feats(9, 7.5), feats(1, 0)], chosen=2)
+    self_heavy = [5.0, 1, 1, 1, 1, 1, 1, 1]
+    assert changed_by([changing, firm], self_heavy) == {
+        "decisions": 2,
+        "scored": 2,
+        "single_candidate": 0,
+        "not_greedy": 0,
+        "unreadable": 0,
+        "changed": 0.5,
+    }
+    assert changed_by([changing, firm], ONES)["changed"] == 0.0  # the recorded α itself changes nothing
+    assert changed_by([], ONES)["changed"] is None
+    with pytest.raises(ValueError, match="alpha: expected 8 finite numbers"):
+        changed_by([changing], [1.0] * 7)
+
+
+def test_a_weight_of_zero_ties_candidates_and_the_lower_path_takes_it():
+    """α = 1 took path 8 for its request; with the request weighed 0 ("self only") paths 3 and 8
+    tie, and the police's argmax takes the first candidate, the lower path: a change. A tied
+    candidate of a higher path (9) takes nothing; "req only" keeps 8."""
+    self_only = [1.0, 0, 0, 0, 0, 0, 0, 0]
+    req_only = [0.0, 0, 0, 0, 0, 0, 0, 1]
+    lower = decision([3, 8], [feats(5, 0), feats(5, 5)], chosen=8)
+    higher = decision([9, 8], [feats(5, 0), feats(5, 5)], chosen=8)
+    assert changed_by([lower], self_only)["changed"] == 1.0
+    assert changed_by([higher], self_only)["changed"] == 0.0
+    assert changed_by([lower], req_only)["changed"] == 0.0
+    # a tie α = 1 had too (the same features to the recorded decimals) is not counted: α = 1 took
+    # 8 over 3, so their features differ beyond the decimals
+    same = decision([3, 8], [feats(5, 5), feats(5, 5)], chosen=8)
+    assert changed_by([same], self_only)["changed"] == 0.0 and changed_by([same], ONES)["not_greedy"] == 0

@@ -9,7 +9,9 @@ candidates (``agents.police.TOP_CANDIDATES``, the chosen one among them). For ea
 and factor f (×5 and ×0.05: the landscape's default rows where the recorded α is α = 1), the
 decision is scored again with the recorded αᵢ × f, and counts as changed when another recorded
 candidate's value then exceeds the chosen one's by more than the features' 4-decimal rounding
-could account for. A candidate left out of the recording could only add changes, so the shares
+could account for, or ties it with a lower path index (the police's argmax takes the first of
+equals, and candidates go in path order: a weight of 0 ties every candidate that differs only
+in that feature). A candidate left out of the recording could only add changes, so the shares
 are lower bounds. Decisions whose chosen candidate was not the best of its values (ε-greedy
 exploring, or a chooser of the caller's own), decisions with one candidate, and decisions that
 cannot be scored again (a field missing or of the wrong shape, numbers too large to add) are
@@ -18,7 +20,7 @@ left out of the shares and counted apart.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -43,10 +45,10 @@ def _parsed(value: Any) -> Any:
     return value
 
 
-def _decision_arrays(row: dict) -> tuple[np.ndarray, np.ndarray, int] | None:
-    """(α, features of the recorded candidates, position of the chosen one), or None for a
-    decision that cannot be scored again (missing or ragged fields, the chosen not recorded,
-    numbers too large to add)."""
+def _decision_arrays(row: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray, int] | None:
+    """(α, features of the recorded candidates, their paths, position of the chosen one), or
+    None for a decision that cannot be scored again (missing or ragged fields, the chosen not
+    recorded, numbers too large to add)."""
     alpha, cands, feats = (_parsed(row.get(k)) for k in ("alpha", "candidates", "features"))
     chosen = row.get("chosen_path")
     if not alpha or not cands or not feats or len(cands) != len(feats) or chosen not in cands:
@@ -54,23 +56,74 @@ def _decision_arrays(row: dict) -> tuple[np.ndarray, np.ndarray, int] | None:
     try:
         a = np.asarray(alpha, float)
         c = np.asarray(feats, float)
+        paths = np.asarray(cands, float)
     except (TypeError, ValueError, OverflowError):  # not numbers, ragged, or an integer beyond any float
         return None
-    if a.shape != (N_FEATURES,) or c.shape != (len(cands), N_FEATURES):
+    if a.shape != (N_FEATURES,) or c.shape != (len(cands), N_FEATURES) or paths.shape != (len(cands),):
         return None
     if not (np.isfinite(a).all() and np.isfinite(c).all()):
         return None
     if float(np.abs(c).max()) * float(np.abs(a).sum()) * max(FACTORS) > LARGEST:
         return None
-    return a, c, list(cands).index(chosen)
+    return a, c, paths, list(cands).index(chosen)
 
 
-def _changes(a: np.ndarray, c: np.ndarray, k: int) -> bool:
-    """Whether weights ``a`` prefer another candidate to ``k`` beyond what the features'
-    rounding could account for (each value within ``HALF_UNIT · Σ|a|``: a difference within twice it)."""
-    v = c @ a
-    others = np.delete(v, k)
-    return bool(len(others)) and float(others.max()) > float(v[k]) + 2 * HALF_UNIT * float(np.abs(a).sum())
+def _changes(b: np.ndarray, c: np.ndarray, paths: np.ndarray, k: int, a: np.ndarray) -> bool:
+    """Whether weights ``b`` would take another recorded candidate than ``k``, which the
+    recorded weights ``a`` took: one of greater value beyond what the features' rounding could
+    account for (each value within ``HALF_UNIT · Σ|b|``, a difference within twice it), or one
+    of a lower path index tied with it — the same to the recorded decimals on every feature
+    ``b`` weighs, as a feature of weight 0 makes many — which the police's argmax takes first
+    (candidates go in path order). A tie that ``a`` had too is not counted: ``a`` took ``k``
+    over it, so their features differ beyond the recorded decimals."""
+    v = c @ b
+    beyond = v > v[k] + 2 * HALF_UNIT * float(np.abs(b).sum())
+    same_for_b = (c[:, b != 0] == c[k, b != 0]).all(axis=1)
+    same_for_a = (c[:, a != 0] == c[k, a != 0]).all(axis=1)
+    tie_won = same_for_b & ~same_for_a & (paths < paths[k])
+    hit = beyond | tie_won
+    hit[k] = False
+    return bool(hit.any())
+
+
+def _counts() -> dict[str, int]:
+    return {"decisions": 0, "scored": 0, "single_candidate": 0, "not_greedy": 0, "unreadable": 0}
+
+
+def _scored(
+    rows: Iterable[dict[str, Any]], counts: dict[str, int], recorded: dict[int, int] | None = None
+) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray, int]]:
+    """(α, features, paths, chosen position) of each decision that can be scored again, counting the
+    rest into ``counts`` and, in ``recorded``, how many candidates each readable one recorded."""
+    for row in rows:
+        counts["decisions"] += 1
+        arrays = _decision_arrays(row)
+        if arrays is None:
+            counts["unreadable"] += 1
+            continue
+        a, c, paths, k = arrays
+        if recorded is not None:
+            recorded[len(c)] = recorded.get(len(c), 0) + 1
+        if len(c) < 2:
+            counts["single_candidate"] += 1
+            continue
+        if _changes(a, c, paths, k, a):  # not the best of its own values: it explored
+            counts["not_greedy"] += 1
+            continue
+        counts["scored"] += 1
+        yield a, c, paths, k
+
+
+def changed_by(rows: Iterable[dict[str, Any]], alpha: Sequence[float]) -> dict[str, Any]:
+    """How often another whole α (a learner's, a search's) would have chosen another recorded
+    candidate than the recorded decisions did: ``changed`` (share of the scored, a lower bound as
+    above) beside the counts of ``decision_sensitivity``."""
+    b = np.asarray(alpha, float)
+    if b.shape != (N_FEATURES,) or not np.isfinite(b).all():
+        raise ValueError(f"alpha: expected {N_FEATURES} finite numbers, got {list(alpha)!r}")
+    counts = _counts()
+    changed = sum(_changes(b, c, paths, k, a) for a, c, paths, k in _scored(rows, counts))
+    return {**counts, "changed": changed / counts["scored"] if counts["scored"] else None}
 
 
 def decision_sensitivity(rows: Iterable[dict[str, Any]]) -> dict[str, Any]:
@@ -84,33 +137,19 @@ def decision_sensitivity(rows: Iterable[dict[str, Any]]) -> dict[str, Any]:
     ``differs`` (share of the scored in which it is not the same for every recorded candidate),
     ``median_spread`` (its max − min over them) and ``changed`` (factor → share of the scored
     whose choice changes with αᵢ × factor; lower bounds)."""
-    counts = {"decisions": 0, "scored": 0, "single_candidate": 0, "not_greedy": 0, "unreadable": 0}
+    counts = _counts()
     spreads: list[np.ndarray] = []
     sizes: list[int] = []
     changed = np.zeros((N_FEATURES, len(FACTORS)), int)
     recorded: dict[int, int] = {}
-    for row in rows:
-        counts["decisions"] += 1
-        arrays = _decision_arrays(row)
-        if arrays is None:
-            counts["unreadable"] += 1
-            continue
-        a, c, k = arrays
-        recorded[len(c)] = recorded.get(len(c), 0) + 1
-        if len(c) < 2:
-            counts["single_candidate"] += 1
-            continue
-        if _changes(a, c, k):  # not the best of its own values: it explored
-            counts["not_greedy"] += 1
-            continue
-        counts["scored"] += 1
+    for a, c, paths, k in _scored(rows, counts, recorded):
         sizes.append(len(c))
         spreads.append(c.max(axis=0) - c.min(axis=0))
         for i in range(N_FEATURES):
             for j, f in enumerate(FACTORS):
                 b = a.copy()
                 b[i] *= f
-                changed[i, j] += _changes(b, c, k)
+                changed[i, j] += _changes(b, c, paths, k, a)
     n = counts["scored"]
     differs = np.array(spreads) > HALF_UNIT if spreads else np.zeros((0, N_FEATURES), bool)
     spread = np.array(spreads) if spreads else np.zeros((0, N_FEATURES))
