@@ -234,7 +234,17 @@ def run_cell(cell: Cell) -> dict:
     from rescue_des.runner import run
 
     scen = cell.scenario.with_changes(**cell.row.changes) if cell.row.changes else cell.scenario
-    r = run(scen, seed=cell.seed, cycles=cell.cycles, police=cell.row.police, coefficients=cell.row.coefficients())
+    choices: list[list] = []
+    sinks = [_ChoiceLog(choices)] if cell.row.name == REFERENCE else []
+    r = run(
+        scen,
+        seed=cell.seed,
+        cycles=cell.cycles,
+        police=cell.row.police,
+        coefficients=cell.row.coefficients(),
+        sinks=sinks,
+    )
+    extra = {"choices": choices} if sinks else {}
     return {
         "key": cell.key,
         "row": cell.row.name,
@@ -247,7 +257,47 @@ def run_cell(cell: Cell) -> dict:
         "decisions": r.decisions,
         "digest": r.digest,
         "wall_s": r.wall_s,
+        **extra,
     }
+
+
+class _ChoiceLog:
+    """Uniform's decisions as ``[police index, chosen path, candidates, features]``: every other
+    row's α is scored on them (``choices_changed``, ``analysis.sensitivity.changed_by``)."""
+
+    def __init__(self, out: list[list]) -> None:
+        self.out = out
+
+    def __call__(self, event) -> None:
+        if event.kind == "Decision":
+            self.out.append(
+                [event.police_index, event.chosen_path, list(event.candidates), [list(f) for f in event.features]]
+            )
+
+
+def choices_changed(row: Row, choices: Sequence[list]) -> float | None:
+    """The share of uniform's recorded choices that ``row``'s α would have changed (None for a
+    row without an α, or with no choices logged: a run log of an earlier version)."""
+    from rescue_des.analysis.sensitivity import changed_by
+
+    alpha = row.shown_alpha()
+    if alpha is None or row.changes or not choices:
+        return None
+    ones = [1.0] * N_FEATURES
+    decisions = [
+        {"alpha": ones, "chosen_path": c[1], "candidates": c[2], "features": c[3], "police_index": c[0]}
+        for c in choices
+        if isinstance(c, list) and len(c) == 4
+    ]
+    if row.per_police:  # a store: each police's own α on its own decisions
+        scored = changed = 0
+        for index, a in row.per_police.items():
+            mine = [d for d in decisions if str(d["police_index"]) == str(index)]
+            out = changed_by(mine, a)
+            scored += out["scored"]
+            changed += round((out["changed"] or 0.0) * out["scored"])
+        return changed / scored if scored else None
+    return changed_by(decisions, alpha)["changed"]
 
 
 def paired_interval(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float, float]:
@@ -276,6 +326,7 @@ def summarize(
         runs = [done[Cell(scenario, row, s, cycles).key] for s in seeds]
         by_row[row.name] = runs
     base = [r["score"] for r in by_row[REFERENCE]]
+    choices = [c for r in by_row[REFERENCE] for c in (r.get("choices") or [])]
     for row in rows:
         runs = by_row[row.name]
         scores = [r["score"] for r in runs]
@@ -297,6 +348,7 @@ def summarize(
                 "civilians_alive": float(np.mean([r["civilians_alive"] for r in runs])),
                 "humans_alive": float(np.mean([r["humans_alive"] for r in runs])),
                 "burnt_buildings": float(np.mean([r["burnt_buildings"] for r in runs])),
+                "choices_changed": choices_changed(row, choices) if row.name != REFERENCE else None,
             }
         )
     table.sort(key=lambda t: -t["mean"])
@@ -329,19 +381,23 @@ def markdown(summary: dict) -> str:
         f"# α landscape on {summary['scenario']}: {len(summary['seeds'])} seeds, paired against uniform",
         "",
         "| rank | row | α (self, refuge, fire, AT, FB, PF, civ, req) | mean score | sd | paired diff vs uniform "
-        "[95 % interval] | p | civilians alive | humans alive | buildings burnt |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "[95 % interval] | p | civilians alive | humans alive | buildings burnt | uniform's choices changed |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for k, t in enumerate(summary["rows"], start=1):
         alpha, interval, p = row_cells(t)
+        changed = t.get("choices_changed")
         lines.append(
             f"| {k} | {t['name']} | {alpha} | {t['mean']:.2f} | {t['sd']:.2f} | {interval} | {p} | "
-            f"{t['civilians_alive']:.1f} | {t['humans_alive']:.1f} | {t['burnt_buildings']:.1f} |"
+            f"{t['civilians_alive']:.1f} | {t['humans_alive']:.1f} | {t['burnt_buildings']:.1f} | "
+            f"{'' if changed is None else f'{100 * changed:.0f} %'} |"
         )
     lines += [
         "",
         f"Spread of the fixed rows (uniform, expert and every α; not the other references): "
         f"{summary['spread']:.2f} points, best {summary['best']!r}, worst {summary['worst']!r}.",
+        "Uniform's choices changed: the share of uniform's decisions (pooled over the seeds) in which the "
+        "row's α would have taken another of the recorded top candidates (analysis.sensitivity.changed_by).",
     ]
     return "\n".join(lines) + "\n"
 
@@ -367,14 +423,23 @@ def plot(summary: dict, out: str | Path) -> Path:
     ax.errorbar(diff, y, xerr=err, fmt="none", ecolor="0.5", lw=1)
     ax.scatter(diff, y, c=colors, zorder=3, s=18)
     ax.axvline(0, color="k", lw=0.8)
-    ax.set_yticks(y, [f"{t['name']}  ({t['mean']:.1f})" for t in rows], fontsize=7)
-    ax.set_xlabel("paired score difference against uniform α (95 % interval); mean score in brackets")
+    ax.set_yticks(y, [f"{t['name']}  ({t['mean']:.1f}{_changed_label(t)})" for t in rows], fontsize=7)
+    ax.set_xlabel(
+        "paired score difference against uniform α (95 % interval); in brackets the mean score and "
+        "the share of uniform's choices the row's α changes",
+        fontsize=8,
+    )
     ax.set_title(f"α landscape on {summary['scenario']}, {len(summary['seeds'])} seeds")
     ax.grid(axis="x", alpha=0.3)
     fig.tight_layout()
     save_figure(fig, out)
     plt.close(fig)
     return Path(out)
+
+
+def _changed_label(t: dict) -> str:
+    changed = t.get("choices_changed")
+    return "" if changed is None else f"; {100 * changed:.0f} %"
 
 
 def check_landscape_folder(out: str | Path, *, resume: bool, force: bool) -> None:

@@ -76,6 +76,41 @@ def test_same_seeds_same_table(tmp_path):
     assert len(digests) == 14 and len(set(digests)) == 14  # every run its own: rows and seeds differ
 
 
+def test_each_row_says_how_many_of_uniforms_choices_its_alpha_would_change(tmp_path):
+    """Uniform's decisions are logged with its runs and every row with an α is scored on them:
+    α = 1 itself (a row named otherwise) changes none, a row of its own α some share, the
+    references that change the world rather than the α (random order, no debris) none is said."""
+    scen = small()
+    rows = [Row("ones", "fixed", (1.0,) * N_FEATURES), Row("refuge only", "fixed", (0, 1.0, 0, 0, 0, 0, 0, 0))]
+    summary = run_landscape(scen, rows, landscape_seeds(scen, 2), tmp_path, cycles=CYCLES)
+    by_name = {r["name"]: r for r in summary["rows"]}
+    assert by_name["ones"]["choices_changed"] == 0.0
+    assert 0.0 < by_name["refuge only"]["choices_changed"] <= 1.0
+    assert 0.0 <= by_name["expert"]["choices_changed"] <= 1.0
+    for name in ("uniform", "random order", NO_DEBRIS, CLAIRVOYANT, "police standing still"):
+        assert by_name[name]["choices_changed"] is None
+    assert "uniform's choices changed" in (tmp_path / "landscape.md").read_text()
+    logged = [json.loads(line) for line in (tmp_path / "runs.jsonl").read_text().splitlines()]
+    uniform_runs = [r for r in logged if r["row"] == "uniform"]
+    assert all(len(r["choices"]) == r["decisions"] > 0 for r in uniform_runs)
+    assert all("choices" not in r for r in logged if r["row"] != "uniform")
+    # a run log of an earlier version has no choices: it resumes as it is, with nothing said
+    (tmp_path / "runs.jsonl").write_text(
+        "".join(json.dumps({k: v for k, v in r.items() if k != "choices"}) + "\n" for r in logged)
+    )
+    seen = []
+    again = run_landscape(
+        scen,
+        rows,
+        landscape_seeds(scen, 2),
+        tmp_path,
+        cycles=CYCLES,
+        resume=True,
+        on_run=lambda r, n, t: seen.append(r),
+    )
+    assert not seen and all(r["choices_changed"] is None for r in again["rows"])
+
+
 def test_resume_runs_only_what_is_missing_and_a_used_folder_is_kept(tmp_path):
     scen = small()
     rows = [Row("fire ×5", "fixed", (1, 1, 5.0, 1, 1, 1, 1, 1))]
