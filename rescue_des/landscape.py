@@ -9,7 +9,10 @@ what any clearing order could win, and clairvoyant uniform police that decide on
 true state: what knowing everything is worth to the same rule) — and every row meets the same
 disasters (the same seeds), so
 a row's score is compared with uniform's seed by seed: the paired difference with its 95 %
-interval (Student t on the differences) and the paired t-test's p.
+interval (Student t on the differences) and the paired t-test's p. Uniform's decisions are
+logged with its runs (``choices``), and every row with an α is scored on them: the share of
+uniform's choices its α would have changed (``choices_changed``), which tells a row that chose
+as uniform did from one that chose otherwise to no effect.
 
 Seeds are the chain seeds of the scenario's seed (``seeding.chain_seed``) numbered from
 ``seed_start``: a second landscape with another start meets fresh disasters, which is how a
