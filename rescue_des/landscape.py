@@ -428,9 +428,8 @@ def plot(summary: dict, out: str | Path) -> Path:
     ax.axvline(0, color="k", lw=0.8)
     ax.set_yticks(y, [f"{t['name']}  ({t['mean']:.1f}{_changed_label(t)})" for t in rows], fontsize=7)
     ax.set_xlabel(
-        "paired score difference against uniform α (95 % interval); in brackets the mean score and "
-        "the share of uniform's choices the row's α changes",
-        fontsize=8,
+        "paired score difference against uniform α (95 % interval)\n"
+        "in brackets: the mean score; the share of uniform's choices the row's α would change"
     )
     ax.set_title(f"α landscape on {summary['scenario']}, {len(summary['seeds'])} seeds")
     ax.grid(axis="x", alpha=0.3)
