@@ -100,12 +100,14 @@ def place_in_landscape(
         f"Where each learner's final α sits, as a fixed α on {seeds} landscape seeds (`{out}/landscape.md`; "
         "the default family is `rescue-des landscape` with `--store`):",
         "",
-        "| row | mean α (self, refuge, fire, AT, FB, PF, civ, req) | mean score | paired diff vs uniform [95 %] | p |",
-        "| --- | --- | --- | --- | --- |",
+        "| row | mean α (self, refuge, fire, AT, FB, PF, civ, req) | mean score | paired diff vs uniform [95 %] | p "
+        "| uniform's choices changed |",
+        "| --- | --- | --- | --- | --- | --- |",
     ]
     for t in summary["rows"]:
         alpha, interval, p = row_cells(t, ".2f")
-        lines.append(f"| {t['name']} | {alpha} | {t['mean']:.2f} | {interval} | {p} |")
+        changed = "" if t.get("choices_changed") is None else f"{100 * t['choices_changed']:.0f} %"
+        lines.append(f"| {t['name']} | {alpha} | {t['mean']:.2f} | {interval} | {p} | {changed} |")
     return [*lines, ""], summary
 
 

@@ -67,6 +67,9 @@ def test_reproduce_belbic_small(cli, tmp_path):
     )
     assert proc.code == 0, proc.err
     assert "(paper)" in proc.out and (tmp_path / "b" / "table.md").exists()
+    # the learner's final α (a store: each police its own α) says how many of uniform's choices it changes
+    final = next(line for line in (tmp_path / "b" / "table.md").read_text().splitlines() if "final α |" in line)
+    assert "uniform's choices changed" in proc.out and final.rstrip(" |").endswith("%")
     data = json.loads((tmp_path / "b" / "results.json").read_text())
     assert len(data["rows"]) == len(data["uniform_rows"]) == 2
 
