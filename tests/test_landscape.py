@@ -109,6 +109,14 @@ def test_each_row_says_how_many_of_uniforms_choices_its_alpha_would_change(tmp_p
         on_run=lambda r, n, t: seen.append(r),
     )
     assert not seen and all(r["choices_changed"] is None for r in again["rows"])
+    # choices of another shape in a log (edited by hand, or of another tool) are left out, not a traceback
+    odd = [
+        {**r, "choices": [5, [1, 2, 3, 4], "x", [0, 1, [1], [[1] * N_FEATURES]]]} if r["row"] == "uniform" else r
+        for r in logged
+    ]
+    (tmp_path / "runs.jsonl").write_text("".join(json.dumps(r) + "\n" for r in odd))
+    again = run_landscape(scen, rows, landscape_seeds(scen, 2), tmp_path, cycles=CYCLES, resume=True)
+    assert all(r["choices_changed"] is None for r in again["rows"])
 
 
 def test_resume_runs_only_what_is_missing_and_a_used_folder_is_kept(tmp_path):

@@ -48,6 +48,8 @@ def test_shares_are_over_the_scored_decisions_and_the_rest_is_counted_apart():
         decision([1, 2], [feats(1), feats(2)], chosen=1, alpha=["a"] * 8),
         decision([1, 2], [feats(1e300), feats(2)], chosen=1),  # finite, but its values would overflow
         {"candidates": [1, 2], "features": [feats(1), feats(2)], "chosen_path": 1},  # no α
+        {"alpha": ONES, "candidates": 5, "features": 7, "chosen_path": 1},  # numbers for lists
+        {"alpha": {"a": 1}, "candidates": "12", "features": [feats(1)], "chosen_path": "1"},
     ]
     out = decision_sensitivity([changing, firm, explored, single, *broken])
     assert (out["decisions"], out["scored"], out["not_greedy"], out["single_candidate"], out["unreadable"]) == (

@@ -51,7 +51,9 @@ def _decision_arrays(row: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray, int
     recorded, numbers too large to add)."""
     alpha, cands, feats = (_parsed(row.get(k)) for k in ("alpha", "candidates", "features"))
     chosen = row.get("chosen_path")
-    if not alpha or not cands or not feats or len(cands) != len(feats) or chosen not in cands:
+    if not all(isinstance(x, list | tuple) and x for x in (alpha, cands, feats)):
+        return None
+    if len(cands) != len(feats) or chosen not in cands:
         return None
     try:
         a = np.asarray(alpha, float)
