@@ -455,3 +455,23 @@ def test_a_sink_that_first_fails_at_close_is_an_error():
     with pytest.raises(RecordingError, match=r"footer\.mcap.*No space left"):
         MultiSink([Footer(), Fine()]).close(True)
     assert closed == [True]
+
+
+def _decision(candidates, features, values, chosen, alpha=(1.0,) * 8):
+    return ev.Decision(
+        1.0, 1, agent=80, police_index=0, chosen_path=chosen, value=values[list(candidates).index(chosen)],
+        alpha=alpha, candidates=candidates, features=features, values=values, reason="known_blocked",
+    )  # fmt: skip
+
+
+def test_a_decisions_text_says_what_it_turned_on():
+    """The margin over the best other candidate and the features that made it, largest first."""
+    from rescue_des.record.describe import describe_decision, why_over_runner_up
+
+    near, far_requested = (9, 0, 0, 0, 0, 0, 0, 0), (7, 0, 0, 0, 0, 0, 0, 7.5)
+    d = _decision((7, 4, 9), (far_requested, near, (8,) + (0,) * 7), (14.5, 9.0, 8.0), chosen=7)
+    assert why_over_runner_up(d) == "over path 4 by +5.5: requests +7.5, self_distance -2"
+    assert "  over path 4 by +5.5" in describe_decision(d)
+    assert why_over_runner_up(_decision((7,), (near,), (9.0,), chosen=7)) is None  # nothing to choose between
+    tie = _decision((3, 8), (near, near), (9.0, 9.0), chosen=3)
+    assert why_over_runner_up(tie) == "over path 8 by +0: a tie, taken by path order"

@@ -46,11 +46,29 @@ def _list(xs, limit: int = 12) -> str:
     return head + (f", … (+{len(xs) - limit})" if len(xs) > limit else "")
 
 
+def why_over_runner_up(e: ev.Decision, top: int = 3) -> str | None:
+    """What the choice turned on: the margin over the best other recorded candidate and the
+    features that made it, each as αᵢ · (cᵢ chosen − cᵢ other), largest first ("over path 12 by
+    +0.84: requests +5, self_distance −2.1"); None with a single candidate."""
+    others = [(v, p, f) for p, v, f in zip(e.candidates, e.values, e.features, strict=False) if p != e.chosen_path]
+    mine = next((f for p, f in zip(e.candidates, e.features, strict=False) if p == e.chosen_path), None)
+    if not others or mine is None:
+        return None
+    value, path, feats = max(others, key=lambda o: o[0])
+    part = np.asarray(e.alpha, float) * (np.asarray(mine, float) - np.asarray(feats, float))
+    order = [i for i in np.argsort(-np.abs(part), kind="stable")[:top] if abs(part[i]) > 1e-9]
+    terms = ", ".join(f"{FEATURE_NAMES[i]} {float(part[i]):+.3g}" for i in order) or "a tie, taken by path order"
+    return f"over path {path} by {e.value - value:+.3g}: {terms}"
+
+
 def describe_decision(e: ev.Decision) -> str:
     lines = [
         f"PF {e.police_index} (human {e.agent}) → path {e.chosen_path}  V={_num(e.value, 4)}  [{e.reason}]",
         f"  α = {_vec(e.alpha)}",
     ]
+    why = why_over_runner_up(e)
+    if why is not None:
+        lines.append(f"  {why}")
     for path, value, feats in list(zip(e.candidates, e.values, e.features, strict=False))[:TOP_IN_TEXT]:
         mark = "*" if path == e.chosen_path else " "
         lines.append(f" {mark} path {path}: V={_num(value, 4)}  {_named(feats)}")
