@@ -172,3 +172,34 @@ def test_true_belief_is_the_world_now() -> None:
     assert set(truth.buried) == by_rule and len(by_rule) > 0
     assert all(truth.buried[p][0] == h.building[p] for p in by_rule)
     assert truth.requests is heard.requests and truth.locked is heard.locked
+
+
+def test_one_choice_bench_forces_one_decision_and_nothing_else(tmp_path):
+    """``bench/one_choice.py``: the chooser hook alone leaves a uniform run as it was (the script
+    stops if not), and forcing one decision to its runner-up changes the run."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    bench = Path(__file__).resolve().parents[1] / "bench"
+    sys.path.insert(0, str(bench))
+    try:
+        from one_choice import forced_run
+    finally:
+        sys.path.remove(str(bench))
+    scenario = tmp_path / "small.toml"
+    scenario.write_text(
+        'name = "small"\n[run]\ncycles = 60\n[map.generate]\nbuildings = 300\n[population]\ncivilians = 20\n'
+    )
+    from rescue_des import run
+    from rescue_des.city.load import scenario_at
+
+    plain = run(scenario_at(scenario), seed=1, police="uniform")
+    assert forced_run(str(scenario), 1, -1)["digest"] == plain.digest
+    assert forced_run(str(scenario), 1, 0)["digest"] != plain.digest  # the first decision has a runner-up here
+    out = subprocess.run(
+        [sys.executable, str(bench / "one_choice.py"), str(scenario), "--seeds", "1", "--decisions", "3", "--jobs", "1"],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    assert "| 1 |" in out.stdout and "all: 3 forced runs" in out.stdout
