@@ -21,7 +21,7 @@ import tempfile
 from pathlib import Path
 
 from rescue_des import analysis, run
-from rescue_des.analysis.sensitivity import changed_by, decision_sensitivity
+from rescue_des.analysis.sensitivity import changed_by, decision_rows, decision_sensitivity
 from rescue_des.city.load import scenario_at
 from rescue_des.errors import RescueDesError
 from rescue_des.landscape import default_family, read_alpha_file
@@ -36,9 +36,7 @@ def pooled_rows(scenario, seeds: range, police: str, folder: Path) -> list[dict]
     for seed in seeds:
         mcap = folder / f"{scenario.name}-{seed}.mcap"
         run(scenario, seed=seed, police=police, mcap=mcap)
-        table = analysis.load(mcap).decisions
-        if table.num_rows:
-            rows += table.select(["alpha", "candidates", "features", "chosen_path"]).to_pylist()
+        rows += decision_rows(analysis.load(mcap).decisions)
     return rows
 
 

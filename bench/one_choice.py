@@ -24,6 +24,7 @@ import numpy as np
 
 from rescue_des.city.load import scenario_at
 from rescue_des.engine import Simulation
+from rescue_des.police.policy import choose
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -35,7 +36,7 @@ def forced_run(target: str | None, seed: int, forced: int) -> dict:
     count = [0]
 
     def chooser(police, candidates, features, values, reason):
-        k = int(np.argmax(values))  # the greedy choice, as the scenario's policy takes it
+        k = choose(values, police.rng)  # the greedy choice, as the police's own policy takes it
         if count[0] == forced and len(values) >= 2:
             k = int(np.argsort(-np.asarray(values), kind="stable")[1])
         count[0] += 1

@@ -16,10 +16,13 @@ from rescue_des.scenario import Scenario, ScriptEntry
 
 
 class ScriptRunner:
+    def _instant(self, entry: ScriptEntry) -> float:
+        """When an entry acts: at its ``at``, or just after the physics of its cycle, so that the
+        action is seen in the next sample."""
+        return entry.at if entry.at is not None else entry.cycle * self.dt + 0.5
+
     def _scripted(self, entry: ScriptEntry):
-        at = entry.at if entry.at is not None else entry.cycle * self.dt
-        # just after the physics of that instant, so the action is seen in the next sample
-        yield self.env.timeout(at + 0.5 if entry.cycle is not None else at)
+        yield self.env.timeout(self._instant(entry))
         detail = self.apply_script(entry)
         self.emit(ev.ScriptFired(self.now, self.cycle, action=entry.action, detail=detail))
 
@@ -30,9 +33,10 @@ class ScriptRunner:
         again at full strength and scales only the new debris by min(1, intensity); here the
         one intensity scales both, as a scripted aftershock does. Emits ``Aftershock``, no
         ``ScriptFired``: it is the map's, not the script's."""
-        yield self.env.timeout(cycle * self.dt + 0.5)
         intensity = self.scenario.disaster.intensity * min(1.0, rcrs_intensity)
-        self.apply_script(ScriptEntry(action="aftershock", cycle=cycle, intensity=intensity))
+        entry = ScriptEntry(action="aftershock", cycle=cycle, intensity=intensity)
+        yield self.env.timeout(self._instant(entry))
+        self.apply_script(entry)
 
     def apply_script(self, entry: ScriptEntry) -> dict:
         city = self.city

@@ -34,6 +34,15 @@ LARGEST = 1e300  # a value beyond this, times the largest factor, could overflow
 NEEDS = slice(3, None)  # the count features: locked or buried agents of each kind, civilians, requests
 
 
+#: the /decision columns this module reads
+COLUMNS = ("alpha", "candidates", "features", "chosen_path")
+
+
+def decision_rows(table) -> list[dict[str, Any]]:
+    """A recording's decisions table (``Recording.decisions``) as the rows this module scores."""
+    return table.select(list(COLUMNS)).to_pylist() if table.num_rows else []
+
+
 def _parsed(value: Any) -> Any:
     """A field as it was written: the loader keeps a column as JSON text when one of its values
     fits no Arrow type (an integer beyond 64 bits in one decision), and every row comes back so."""

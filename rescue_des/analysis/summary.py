@@ -12,7 +12,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 
 from rescue_des.analysis.recording import MESSAGE_STATUSES, SCORE_COLUMNS, Recording, as_recording
-from rescue_des.analysis.sensitivity import decision_sensitivity
+from rescue_des.analysis.sensitivity import decision_rows, decision_sensitivity
 from rescue_des.errors import RecordingError
 from rescue_des.police.features import FEATURE_NAMES
 
@@ -222,11 +222,7 @@ def summarize(rec: Recording | str | Path, city: Any = None) -> dict:
         "score": score,
         "final": final,
         "messages": message_summary(rec),
-        "decision_sensitivity": decision_sensitivity(
-            rec.decisions.select(["alpha", "candidates", "features", "chosen_path"]).to_pylist()
-            if rec.decisions.num_rows
-            else []
-        ),
+        "decision_sensitivity": decision_sensitivity(decision_rows(rec.decisions)),
     }
 
 
