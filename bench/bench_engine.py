@@ -35,6 +35,12 @@ from rescue_des.city.load import load_city
 from rescue_des.city.prepared import prepare_city
 from rescue_des.scenario import parse_scenario
 spec = json.loads(sys.argv[1])
+if spec.get("inert"):  # a probe (bench/agent_shares.py): these kinds keep their place but never act
+    import importlib
+    def sleep_forever(self):
+        yield self.sim.env.event()
+    for module, name in spec["inert"]:
+        getattr(importlib.import_module(module), name).run = sleep_forever
 if spec["map"] == "kobe":
     scen = parse_scenario({"name": "kobe", "map": {"format": "legacy", "path": spec["kobe"]}})
 elif spec["map"] == "vc2006":
@@ -60,18 +66,24 @@ for _ in range(spec["repeat"]):
 print(json.dumps({"buildings": prepared.city.n_buildings, "roads": prepared.city.n_roads, "humans": r.humans,
                   "setup_s": setup, "first_s": first, "run_s": best, "cpu_s": cpu, "decisions": r.decisions,
                   "messages": r.messages,
-                  "digest": r.digest, "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+                  "digest": r.digest, "score": r.score, "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 """
 
 
 VC2006 = str(Path(__file__).resolve().parents[1] / "scenarios" / "vc2006.toml")
 
 
-def measure(city, responders: str, cycles: int, repeat: int, kobe: str, civilians: int | None = None) -> dict:
+def measure(city, responders: str, cycles: int, repeat: int, kobe: str, civilians: int | None = None, inert=()) -> dict:
+    """One case in a process of its own; ``inert``: (module, class) pairs of agent kinds whose
+    processes sleep from the start (they are placed, seen, buried and scored, but never act)."""
     spec = {"map": city, "responders": responders, "cycles": cycles, "repeat": repeat, "kobe": kobe, "vc2006": VC2006}
+    spec["inert"] = [list(pair) for pair in inert]
     if civilians:
         spec["civilians"] = civilians
-    out = subprocess.run([sys.executable, "-c", CASE, json.dumps(spec)], capture_output=True, text=True, check=True)
+    out = subprocess.run([sys.executable, "-c", CASE, json.dumps(spec)], capture_output=True, text=True)
+    if out.returncode != 0:
+        last = (out.stderr.strip().splitlines() or ["(no message)"])[-1]
+        raise SystemExit(f"bench case {city} ({responders} responding) failed: {last}")
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 

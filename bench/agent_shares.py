@@ -1,0 +1,68 @@
+"""What each kind of agent costs a run, with everything it sets off: the run again with that
+kind inert (placed, seen, buried and scored like the others, but its process sleeps from the
+start), in one process per case, every case measured in this one run.
+
+A profile splits a run's time by function; it cannot say what one kind of agent costs with its
+knock-on work (the shouts of civilians that responders then hear, the messages of police that
+everyone reads). "without it" is an upper bound of what any faster layer for that kind could
+save: the kind's own work and the work it makes for others, at the price of a different run
+(its score is printed, so the difference is visible). Issue 11's second ratio reads off this
+table: a 20,000-building run whose civilians cost next to nothing, divided by the default city
+with every responder.
+
+    python bench/agent_shares.py [--cities default,20000] [--cycles 300] [--repeat 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from bench_engine import measure, vc_map_found
+
+KINDS = {
+    "civilians": ("rescue_des.agents.civilian", "Civilian"),
+    "fire brigades": ("rescue_des.agents.fire_brigade", "FireBrigade"),
+    "police": ("rescue_des.agents.police", "PoliceForce"),
+    "ambulances": ("rescue_des.agents.ambulance", "AmbulanceTeam"),
+}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--cities", default="default,20000", help="comma-separated: default, vc2006, or a building count")
+    ap.add_argument("--cycles", type=int, default=300)
+    ap.add_argument("--repeat", type=int, default=2, help="runs of each case (the best CPU time counts)")
+    args = ap.parse_args()
+    cities = [c if c in ("default", "vc2006") else int(c) for c in args.cities.split(",")]
+    print(f"{'city':>8} {'inert':>14} {'run s':>7} {'cpu s':>7} {'score':>8} {'kind costs s':>12} {'share':>6}")
+    plain_cpu: dict[str, float] = {}
+    quiet_civilians: dict[str, float] = {}
+    for city in cities:
+        if city == "vc2006" and not vc_map_found():
+            print("vc2006: skipped (its map folder vc-legacy is not on the map search path)")
+            continue
+        plain = measure(city, "all", args.cycles, args.repeat, "")
+        plain_cpu[str(city)] = plain["cpu_s"]
+        print(
+            f"{city!s:>8} {'(none)':>14} {plain['run_s']:>7.2f} {plain['cpu_s']:>7.2f} {plain['score']:>8.2f}",
+            flush=True,
+        )
+        for kind, where in KINDS.items():
+            m = measure(city, "all", args.cycles, args.repeat, "", inert=[where])
+            saved = plain["cpu_s"] - m["cpu_s"]
+            if kind == "civilians":
+                quiet_civilians[str(city)] = m["cpu_s"]
+            print(
+                f"{city!s:>8} {kind:>14} {m['run_s']:>7.2f} {m['cpu_s']:>7.2f} {m['score']:>8.2f} "
+                f"{saved:>12.2f} {saved / plain['cpu_s']:>6.0%}",
+                flush=True,
+            )
+    if "default" in plain_cpu and "20000" in plain_cpu:
+        print(
+            f"\n20,000 buildings ÷ default, every responder (cpu): {plain_cpu['20000'] / plain_cpu['default']:.2f}; "
+            f"with the 20,000-building city's civilians inert: {quiet_civilians['20000'] / plain_cpu['default']:.2f}"
+        )
+
+
+if __name__ == "__main__":
+    main()

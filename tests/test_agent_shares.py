@@ -1,0 +1,34 @@
+"""``bench/agent_shares.py``'s probe: a kind made inert never acts, and the others still do."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[1] / "bench"
+
+
+@pytest.fixture()
+def bench_module():
+    sys.path.insert(0, str(BENCH))
+    try:
+        import agent_shares
+        import bench_engine
+
+        yield bench_engine, agent_shares
+    finally:
+        sys.path.remove(str(BENCH))
+
+
+def test_an_inert_kind_never_acts_and_the_rest_of_the_run_goes_on(bench_module) -> None:
+    bench_engine, agent_shares = bench_module
+    plain = bench_engine.measure("default", "all", 40, 1, "")
+    no_police = bench_engine.measure("default", "all", 40, 1, "", inert=[agent_shares.KINDS["police"]])
+    no_civilians = bench_engine.measure("default", "all", 40, 1, "", inert=[agent_shares.KINDS["civilians"]])
+    assert plain["decisions"] > 0 and no_police["decisions"] == 0
+    assert no_civilians["decisions"] > 0  # the police still choose
+    assert no_civilians["messages"] < plain["messages"]  # but nobody shouts for help
+    assert len({plain["digest"], no_police["digest"], no_civilians["digest"]}) == 3
+    assert plain["humans"] == no_police["humans"] == no_civilians["humans"]  # inert, not removed
