@@ -35,32 +35,25 @@ def main() -> None:
     args = ap.parse_args()
     cities = [c if c in ("default", "vc2006") else int(c) for c in args.cities.split(",")]
     print(f"{'city':>8} {'inert':>14} {'run s':>7} {'cpu s':>7} {'score':>8} {'kind costs s':>12} {'share':>6}")
-    plain_cpu: dict[str, float] = {}
-    quiet_civilians: dict[str, float] = {}
+    cpu: dict[tuple[str, str], float] = {}  # (city, kind made inert or "") → best CPU s
     for city in cities:
         if city == "vc2006" and not vc_map_found():
             print("vc2006: skipped (its map folder vc-legacy is not on the map search path)")
             continue
-        plain = measure(city, "all", args.cycles, args.repeat, "")
-        plain_cpu[str(city)] = plain["cpu_s"]
-        print(
-            f"{city!s:>8} {'(none)':>14} {plain['run_s']:>7.2f} {plain['cpu_s']:>7.2f} {plain['score']:>8.2f}",
-            flush=True,
-        )
-        for kind, where in KINDS.items():
-            m = measure(city, "all", args.cycles, args.repeat, "", inert=[where])
-            saved = plain["cpu_s"] - m["cpu_s"]
-            if kind == "civilians":
-                quiet_civilians[str(city)] = m["cpu_s"]
+        for kind, where in [("", None), *KINDS.items()]:
+            m = measure(city, "all", args.cycles, args.repeat, "", inert=[where] if where else [])
+            cpu[(str(city), kind)] = m["cpu_s"]
+            saved = cpu[(str(city), "")] - m["cpu_s"]
+            costs = f"{saved:>12.2f} {saved / cpu[(str(city), '')]:>6.0%}" if kind else ""
             print(
-                f"{city!s:>8} {kind:>14} {m['run_s']:>7.2f} {m['cpu_s']:>7.2f} {m['score']:>8.2f} "
-                f"{saved:>12.2f} {saved / plain['cpu_s']:>6.0%}",
+                f"{city!s:>8} {kind or '(none)':>14} {m['run_s']:>7.2f} {m['cpu_s']:>7.2f} {m['score']:>8.2f} {costs}".rstrip(),
                 flush=True,
             )
-    if "default" in plain_cpu and "20000" in plain_cpu:
+    if ("default", "") in cpu and ("20000", "") in cpu:
+        default = cpu[("default", "")]
         print(
-            f"\n20,000 buildings ÷ default, every responder (cpu): {plain_cpu['20000'] / plain_cpu['default']:.2f}; "
-            f"with the 20,000-building city's civilians inert: {quiet_civilians['20000'] / plain_cpu['default']:.2f}"
+            f"\n20,000 buildings ÷ default, every responder (cpu): {cpu[('20000', '')] / default:.2f}; "
+            f"with the 20,000-building city's civilians inert: {cpu[('20000', 'civilians')] / default:.2f}"
         )
 
 

@@ -178,7 +178,7 @@ class Simulation(AgentWorldAPI, RewardAccounting, ScriptRunner, ScoreSampler):
             self.env.process(self._scripted(entry))
         if scenario.map.use_map_aftershocks:
             for cycle, intensity in city.aftershocks:
-                self.env.process(self._map_aftershock(cycle, intensity))
+                self.env.process(self._scripted(self.map_aftershock(cycle, intensity), announce=False))
         if responders == "all":
             from rescue_des.agents.population import start_agents
 

@@ -366,6 +366,11 @@ def summarize(
     }
 
 
+def percent(share: float | None) -> str:
+    """A share as a whole percentage, blank when unknown (a row logged before it was counted)."""
+    return "" if share is None else f"{100 * share:.0f} %"
+
+
 def _num(x: float | None, fmt: str = "+.2f") -> str:
     return "" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, fmt)
 
@@ -389,11 +394,10 @@ def markdown(summary: dict) -> str:
     ]
     for k, t in enumerate(summary["rows"], start=1):
         alpha, interval, p = row_cells(t)
-        changed = t.get("choices_changed")
         lines.append(
             f"| {k} | {t['name']} | {alpha} | {t['mean']:.2f} | {t['sd']:.2f} | {interval} | {p} | "
             f"{t['civilians_alive']:.1f} | {t['humans_alive']:.1f} | {t['burnt_buildings']:.1f} | "
-            f"{'' if changed is None else f'{100 * changed:.0f} %'} |"
+            f"{percent(t.get('choices_changed'))} |"
         )
     lines += [
         "",
@@ -441,7 +445,7 @@ def plot(summary: dict, out: str | Path) -> Path:
 
 def _changed_label(t: dict) -> str:
     changed = t.get("choices_changed")
-    return "" if changed is None else f"; {100 * changed:.0f} %"
+    return "" if changed is None else f"; {percent(changed)}"
 
 
 def check_landscape_folder(out: str | Path, *, resume: bool, force: bool) -> None:

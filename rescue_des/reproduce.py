@@ -90,7 +90,7 @@ def place_in_landscape(
 ) -> tuple[list[str], dict]:
     """Each learner's final α as a fixed row (every police its own α) on the landscape's seeds,
     beside the reference rows: where the learning ended, measured like any fixed α."""
-    from rescue_des.landscape import landscape_seeds, row_cells, run_landscape, store_row
+    from rescue_des.landscape import landscape_seeds, percent, row_cells, run_landscape, store_row
 
     rows = [replace(store_row(path), name=f"{label} final α") for label, path in stores.items()]
     summary = run_landscape(
@@ -106,8 +106,9 @@ def place_in_landscape(
     ]
     for t in summary["rows"]:
         alpha, interval, p = row_cells(t, ".2f")
-        changed = "" if t.get("choices_changed") is None else f"{100 * t['choices_changed']:.0f} %"
-        lines.append(f"| {t['name']} | {alpha} | {t['mean']:.2f} | {interval} | {p} | {changed} |")
+        lines.append(
+            f"| {t['name']} | {alpha} | {t['mean']:.2f} | {interval} | {p} | {percent(t.get('choices_changed'))} |"
+        )
     return [*lines, ""], summary
 
 

@@ -21,22 +21,22 @@ class ScriptRunner:
         action is seen in the next sample."""
         return entry.at if entry.at is not None else entry.cycle * self.dt + 0.5
 
-    def _scripted(self, entry: ScriptEntry):
+    def _scripted(self, entry: ScriptEntry, announce: bool = True):
+        """Apply ``entry`` at its instant; ``announce`` emits ``ScriptFired`` (a map's own
+        aftershock is not the script's: it emits its ``Aftershock`` only)."""
         yield self.env.timeout(self._instant(entry))
         detail = self.apply_script(entry)
-        self.emit(ev.ScriptFired(self.now, self.cycle, action=entry.action, detail=detail))
+        if announce:
+            self.emit(ev.ScriptFired(self.now, self.cycle, action=entry.action, detail=detail))
 
-    def _map_aftershock(self, cycle: int, rcrs_intensity: float):
+    def map_aftershock(self, cycle: int, rcrs_intensity: float) -> ScriptEntry:
         """An aftershock the map's own scenario file schedules (GML ``scenario:aftershock``): at
         that cycle, just after its physics, a quake over the whole map of the main quake's
         intensity times min(1, RCRS intensity). RCRS's collapse simulator draws the damage
         again at full strength and scales only the new debris by min(1, intensity); here the
-        one intensity scales both, as a scripted aftershock does. Emits ``Aftershock``, no
-        ``ScriptFired``: it is the map's, not the script's."""
+        one intensity scales both, as a scripted aftershock does."""
         intensity = self.scenario.disaster.intensity * min(1.0, rcrs_intensity)
-        entry = ScriptEntry(action="aftershock", cycle=cycle, intensity=intensity)
-        yield self.env.timeout(self._instant(entry))
-        self.apply_script(entry)
+        return ScriptEntry(action="aftershock", cycle=cycle, intensity=intensity)
 
     def apply_script(self, entry: ScriptEntry) -> dict:
         city = self.city

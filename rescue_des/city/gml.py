@@ -68,7 +68,7 @@ one element per item, each with ``scenario:location`` (an area id of the map) bu
   entrance node.
 - ``aftershock`` (RCRS since 2013; no location): ``scenario:time``, the cycle (2 or later),
   and ``scenario:intensity``, a number from 0 → ``City.aftershocks`` (cycle, intensity), in
-  cycle order; a run strikes them (``scripts.ScriptRunner._map_aftershock``) unless
+  cycle order; a run strikes them (``scripts.ScriptRunner.map_aftershock``) unless
   ``[map] use_map_aftershocks = false``.
 
 No ``scenario.xml`` means an empty population and no refuges, centres or hydrants. An element
