@@ -21,7 +21,7 @@ import tempfile
 from pathlib import Path
 
 from rescue_des import analysis, run
-from rescue_des.analysis.sensitivity import changed_by, decision_rows, decision_sensitivity
+from rescue_des.analysis.sensitivity import ScoredDecisions, changed_by, decision_rows, decision_sensitivity
 from rescue_des.city.load import scenario_at
 from rescue_des.errors import RescueDesError
 from rescue_des.landscape import default_family, read_alpha_file
@@ -102,7 +102,8 @@ def main() -> None:
                 flush=True,
             )
             if alpha_rows:
-                changes.append((scenario.name, {r.name: changed_by(rows, r.alpha)["changed"] for r in alpha_rows}))
+                scored = ScoredDecisions(rows)
+                changes.append((scenario.name, {r.name: changed_by(scored, r.alpha)["changed"] for r in alpha_rows}))
     if alpha_rows:
         print()
         print("| α row | " + " | ".join(f"{name}: choices changed" for name, _ in changes) + " |")

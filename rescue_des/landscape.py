@@ -278,29 +278,45 @@ class _ChoiceLog:
             )
 
 
-def choices_changed(row: Row, choices: Sequence[list]) -> float | None:
+class UniformChoices:
+    """Uniform's logged choices read once (``analysis.sensitivity.ScoredDecisions``), all
+    together and per police, for every row's ``choices_changed``."""
+
+    def __init__(self, choices: Sequence[list]) -> None:
+        ones = [1.0] * N_FEATURES
+        self.decisions = [
+            {"alpha": ones, "chosen_path": c[1], "candidates": c[2], "features": c[3], "police_index": c[0]}
+            for c in choices
+            if isinstance(c, list) and len(c) == 4
+        ]
+        self._scored: dict[str | None, object] = {}
+
+    def scored(self, police: str | None = None):
+        """The decisions of one police (``None``: all of them), read on first use."""
+        from rescue_des.analysis.sensitivity import ScoredDecisions
+
+        if police not in self._scored:
+            mine = [d for d in self.decisions if police is None or str(d["police_index"]) == police]
+            self._scored[police] = ScoredDecisions(mine)
+        return self._scored[police]
+
+
+def choices_changed(row: Row, choices: UniformChoices) -> float | None:
     """The share of uniform's recorded choices that ``row``'s α would have changed (None for a
     row without an α, or with no choices logged: a run log of an earlier version)."""
     from rescue_des.analysis.sensitivity import changed_by
 
     alpha = row.shown_alpha()
-    if alpha is None or row.changes or not choices:
+    if alpha is None or row.changes or not choices.decisions:
         return None
-    ones = [1.0] * N_FEATURES
-    decisions = [
-        {"alpha": ones, "chosen_path": c[1], "candidates": c[2], "features": c[3], "police_index": c[0]}
-        for c in choices
-        if isinstance(c, list) and len(c) == 4
-    ]
     if row.per_police:  # a store: each police's own α on its own decisions
         scored = changed = 0
         for index, a in row.per_police.items():
-            mine = [d for d in decisions if str(d["police_index"]) == str(index)]
-            out = changed_by(mine, a)
+            out = changed_by(choices.scored(str(index)), a)
             scored += out["scored"]
             changed += round((out["changed"] or 0.0) * out["scored"])
         return changed / scored if scored else None
-    return changed_by(decisions, alpha)["changed"]
+    return changed_by(choices.scored(), alpha)["changed"]
 
 
 def paired_interval(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float, float]:
@@ -329,7 +345,7 @@ def summarize(
         runs = [done[Cell(scenario, row, s, cycles).key] for s in seeds]
         by_row[row.name] = runs
     base = [r["score"] for r in by_row[REFERENCE]]
-    choices = [c for r in by_row[REFERENCE] for c in (r.get("choices") or [])]
+    choices = UniformChoices([c for r in by_row[REFERENCE] for c in (r.get("choices") or [])])
     for row in rows:
         runs = by_row[row.name]
         scores = [r["score"] for r in runs]

@@ -79,22 +79,32 @@ def _decision_arrays(row: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray, int
     return a, c, paths, list(cands).index(chosen)
 
 
-def _changes(b: np.ndarray, c: np.ndarray, paths: np.ndarray, k: int, a: np.ndarray) -> bool:
-    """Whether weights ``b`` would take another recorded candidate than ``k``, which the
-    recorded weights ``a`` took: one of greater value beyond what the features' rounding could
-    account for (each value within ``HALF_UNIT · Σ|b|``, a difference within twice it), or one
-    of a lower path index tied with it — the same to the recorded decimals on every feature
-    ``b`` weighs, as a feature of weight 0 makes many — which the police's argmax takes first
-    (candidates go in path order). A tie that ``a`` had too is not counted: ``a`` took ``k``
-    over it, so their features differ beyond the recorded decimals."""
-    v = c @ b
-    beyond = v > v[k] + 2 * HALF_UNIT * float(np.abs(b).sum())
-    same_for_b = (c[:, b != 0] == c[k, b != 0]).all(axis=1)
-    same_for_a = (c[:, a != 0] == c[k, a != 0]).all(axis=1)
-    tie_won = same_for_b & ~same_for_a & (paths < paths[k])
+def _changes(weights: np.ndarray, c: np.ndarray, paths: np.ndarray, k: int, a: np.ndarray) -> np.ndarray:
+    """For each row of ``weights`` (m × features), whether it would take another recorded
+    candidate than ``k``, which the recorded weights ``a`` took: one of greater value beyond what
+    the features' rounding could account for (each value within ``HALF_UNIT · Σ|b|``, a
+    difference within twice it), or one of a lower path index tied with it — the same to the
+    recorded decimals on every feature the row weighs, as a feature of weight 0 makes many —
+    which the police's argmax takes first (candidates go in path order). A tie that ``a`` had
+    too is not counted: ``a`` took ``k`` over it, so their features differ beyond the recorded
+    decimals. All rows in one pass: a decision is scored again 16 times."""
+    v = weights @ c.T
+    beyond = v > (v[:, k] + 2 * HALF_UNIT * np.abs(weights).sum(axis=1))[:, None]
+    differ = c != c[k]
+    same_for_weights = ~(differ[None, :, :] & (weights != 0)[:, None, :]).any(axis=2)
+    same_for_a = ~differ[:, a != 0].any(axis=1)
+    tie_won = same_for_weights & (~same_for_a & (paths < paths[k]))[None, :]
     hit = beyond | tie_won
-    hit[k] = False
-    return bool(hit.any())
+    hit[:, k] = False
+    return hit.any(axis=1)
+
+
+def _scaled(a: np.ndarray) -> np.ndarray:
+    """The weights ``a`` with one αᵢ times one factor, row (i, j) at ``i · len(FACTORS) + j``."""
+    weights = np.repeat(a[None], N_FEATURES * len(FACTORS), axis=0)
+    rows = np.arange(N_FEATURES * len(FACTORS))
+    weights[rows, rows // len(FACTORS)] *= np.tile(FACTORS, N_FEATURES)
+    return weights
 
 
 def _counts() -> dict[str, int]:
@@ -118,23 +128,34 @@ def _scored(
         if len(c) < 2:
             counts["single_candidate"] += 1
             continue
-        if _changes(a, c, paths, k, a):  # not the best of its own values: it explored
+        if _changes(a[None], c, paths, k, a)[0]:  # not the best of its own values: it explored
             counts["not_greedy"] += 1
             continue
         counts["scored"] += 1
         yield a, c, paths, k
 
 
-def changed_by(rows: Iterable[dict[str, Any]], alpha: Sequence[float]) -> dict[str, Any]:
+class ScoredDecisions:
+    """Recorded decisions read and checked once, for scoring many α on them (a landscape's rows,
+    ``bench/choices.py``): ``counts`` as ``decision_sensitivity`` gives them, ``arrays`` the
+    (α, features, paths, chosen position) of each scored one."""
+
+    def __init__(self, rows: Iterable[dict[str, Any]]) -> None:
+        self.counts = _counts()
+        self.arrays = list(_scored(rows, self.counts))
+
+
+def changed_by(rows: Iterable[dict[str, Any]] | ScoredDecisions, alpha: Sequence[float]) -> dict[str, Any]:
     """How often another whole α (a learner's, a search's) would have chosen another recorded
     candidate than the recorded decisions did: ``changed`` (share of the scored, a lower bound as
     above) beside the counts of ``decision_sensitivity``."""
     b = np.asarray(alpha, float)
     if b.shape != (N_FEATURES,) or not np.isfinite(b).all():
         raise ValueError(f"alpha: expected {N_FEATURES} finite numbers, got {list(alpha)!r}")
-    counts = _counts()
-    changed = sum(_changes(b, c, paths, k, a) for a, c, paths, k in _scored(rows, counts))
-    return {**counts, "changed": changed / counts["scored"] if counts["scored"] else None}
+    decisions = rows if isinstance(rows, ScoredDecisions) else ScoredDecisions(rows)
+    changed = sum(bool(_changes(b[None], c, paths, k, a)[0]) for a, c, paths, k in decisions.arrays)
+    scored = decisions.counts["scored"]
+    return {**decisions.counts, "changed": changed / scored if scored else None}
 
 
 def decision_sensitivity(rows: Iterable[dict[str, Any]]) -> dict[str, Any]:
@@ -156,11 +177,7 @@ def decision_sensitivity(rows: Iterable[dict[str, Any]]) -> dict[str, Any]:
     for a, c, paths, k in _scored(rows, counts, recorded):
         sizes.append(len(c))
         spreads.append(c.max(axis=0) - c.min(axis=0))
-        for i in range(N_FEATURES):
-            for j, f in enumerate(FACTORS):
-                b = a.copy()
-                b[i] *= f
-                changed[i, j] += _changes(b, c, paths, k, a)
+        changed += _changes(_scaled(a), c, paths, k, a).reshape(N_FEATURES, len(FACTORS))
     n = counts["scored"]
     differs = np.array(spreads) > HALF_UNIT if spreads else np.zeros((0, N_FEATURES), bool)
     spread = np.array(spreads) if spreads else np.zeros((0, N_FEATURES))
