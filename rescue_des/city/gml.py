@@ -596,16 +596,21 @@ def _entrance(
     return int(np.argmin(np.linalg.norm(node_xy - centre, axis=1)))
 
 
+def _whole_number(raw: str | None) -> int | None:
+    """A scenario attribute written as a whole number (spaces around allowed), else None."""
+    try:
+        return int((raw or "").strip())
+    except ValueError:
+        return None
+
+
 def _aftershock(doc: _Doc, elem: ET.Element) -> tuple[int, float]:
     """(cycle, intensity) of a ``scenario:aftershock``: ``scenario:time`` a cycle after the
     first (RCRS strikes the main quake at cycle 1 and an aftershock at any later one),
     ``scenario:intensity`` a number from 0 (RCRS scales the debris by min(1, intensity))."""
     raw_time, raw_intensity = _attr(elem, SCENARIO, "time"), _attr(elem, SCENARIO, "intensity")
-    try:
-        cycle = int((raw_time or "").strip())
-    except ValueError:
-        cycle = 0
-    if not 2 <= cycle < 2**31:
+    cycle = _whole_number(raw_time)
+    if cycle is None or not 2 <= cycle < 2**31:
         raise doc.error(elem, f"scenario:aftershock: time expects a cycle from 2 (whole number), got {raw_time!r}")
     try:
         intensity = float((raw_intensity or "").strip())
@@ -664,11 +669,8 @@ def _read_scenario(
                 raw = _attr(elem, SCENARIO, "bedCapacity")
                 beds = -1
                 if raw is not None:
-                    try:
-                        beds = int(raw.strip())
-                    except ValueError:
-                        beds = -2
-                    if not 0 <= beds < 2**31:
+                    beds = _whole_number(raw)
+                    if beds is None or not 0 <= beds < 2**31:
                         raise doc.error(
                             elem,
                             f"scenario:refuge {loc}: bedCapacity expects an integer from 0 to 2^31 - 1, got {raw!r}",

@@ -310,27 +310,32 @@ def load_legacy(folder: str | Path) -> City:
     material = material_of_code(b["code"])
 
     road_index = {int(i): k for k, i in enumerate(roads["id"])}
+
+    def node_or_road_head(ident: int) -> int | None:
+        """The node an id names: a node itself, or a road's head (the older layout's position)."""
+        if ident in node_index:
+            return node_index[ident]
+        return int(head[road_index[ident]]) if ident in road_index else None
+
     groups: dict[str, list[int]] = {k: [] for k in GISINI_KINDS}
     gis_path = folder / "gisini.txt"
     for lineno, kind, ident in read_gisini(gis_path):
         if kind in ("FireBrigade", "PoliceForce", "AmbulanceTeam"):
-            if ident in node_index:
-                groups[kind].append(node_index[ident])
+            at = node_or_road_head(ident)
+            if at is not None:
+                groups[kind].append(at)
             elif ident in building_index:  # some legacy maps start agents inside buildings
                 groups[kind].append(int(entrance[building_index[ident]]))
-            elif ident in road_index:  # or on a road (the older layout's position): at its head
-                groups[kind].append(int(head[road_index[ident]]))
             else:
                 raise MapFormatError(
                     f"line {lineno}: {kind}={ident} is not a node, road or building of the map", path=gis_path
                 )
-        elif kind == "Civilian" and ident not in building_index and (ident in node_index or ident in road_index):
+        elif kind == "Civilian" and ident not in building_index and (at := node_or_road_head(ident)) is not None:
             # RCRS places civilians on nodes and roads too; here they live in buildings
             if len(entrance) == 0:
                 raise MapFormatError(
                     f"line {lineno}: Civilian={ident}: the map has no building to put it in", path=gis_path
                 )
-            at = node_index[ident] if ident in node_index else int(head[road_index[ident]])
             groups[kind].append(building_at_node(at, entrance, b["xy"], node_xy))
         else:
             if ident not in building_index:
