@@ -36,6 +36,7 @@ import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -46,6 +47,9 @@ from rescue_des.police.features import FEATURE_NAMES, N_FEATURES
 from rescue_des.police.learners.fixed import EXPERT_ALPHA
 from rescue_des.scenario import Scenario
 from rescue_des.seeding import chain_seed
+
+if TYPE_CHECKING:
+    from rescue_des.analysis.sensitivity import ScoredDecisions
 
 REFERENCE = "uniform"
 NO_DEBRIS = "no debris (bound)"
@@ -289,11 +293,11 @@ class UniformChoices:
             for c in choices
             if isinstance(c, list) and len(c) == 4
         ]
-        self._scored: dict[str | None, object] = {}
+        self._scored: dict[str | None, ScoredDecisions] = {}
 
-    def scored(self, police: str | None = None):
+    def scored(self, police: str | None = None) -> ScoredDecisions:
         """The decisions of one police (``None``: all of them), read on first use."""
-        from rescue_des.analysis.sensitivity import ScoredDecisions
+        from rescue_des.analysis.sensitivity import ScoredDecisions  # analysis is loaded only where it is used
 
         if police not in self._scored:
             mine = [d for d in self.decisions if police is None or str(d["police_index"]) == police]
