@@ -10,7 +10,6 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-import pytest
 import simpy
 
 from rescue_des.agents.base import hear_all
@@ -196,24 +195,19 @@ def test_store_rows_are_the_beliefs_arrays() -> None:
     assert store.passable[:, 2].tolist() == [0.0, 0.0] and b.version == 1 and a.version == 1
 
 
-@pytest.mark.parametrize("m_per_cycle", [10.0, 60.0])  # 60: old fires reach past the map's diagonal
-def test_far_fires_of_a_cycle_are_those_of_the_plain_function(m_per_cycle: float) -> None:
+def test_far_fires_of_a_cycle_are_those_of_the_plain_function() -> None:
     rng = np.random.default_rng(4)
     building_xy = rng.random((500, 2)) * 1000.0
-    node_xy = rng.random((60, 2)) * 1100.0 - 50.0
-    outside = np.array([[-400.0, 500.0], [2500.0, 2500.0]])  # lookers beyond the box measure every fire
+    node_xy = rng.random((60, 2)) * 1000.0
     ignition_cycle = np.full(500, -1, np.int64)
-    sight = FarFires(building_xy, m_per_cycle, node_xy)
-    shortcut = 0
+    sight = FarFires(building_xy, 10.0)
     for cycle in range(1, 40):
         new = rng.choice(500, size=5, replace=False)
         ignition_cycle[new[ignition_cycle[new] < 0]] = cycle
         ignited = np.flatnonzero(ignition_cycle >= 0)  # a new array whenever fires start, as in the engine
-        for xy in np.vstack([node_xy, outside]):
+        for xy in node_xy:
             got = sight.seen_from(xy, ignited, ignition_cycle, cycle)
-            assert got.tolist() == far_fires(xy, building_xy, ignited, ignition_cycle, cycle, m_per_cycle).tolist()
-        shortcut += len(sight._young) < len(ignited)
-    assert (shortcut > 0) == (m_per_cycle == 60.0)
+            assert got.tolist() == far_fires(xy, building_xy, ignited, ignition_cycle, cycle, 10.0).tolist()
 
 
 def _plain_forget(b: Belief, now: float, horizon: float) -> None:

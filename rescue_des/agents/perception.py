@@ -92,24 +92,13 @@ def far_fires(
 class FarFires:
     """``far_fires`` for many lookers in one cycle: the ever-ignited buildings' points and squared
     reach are taken once per cycle (and again when a building catches fire), then each look is
-    one distance pass. Same arithmetic as ``far_fires``, so the same buildings.
+    one distance pass. Same arithmetic as ``far_fires``, so the same buildings."""
 
-    A fire whose reach exceeds the diagonal of the box around every building and every looker
-    (``lookers_xy``, the nodes) shows from any point in that box, so a look from inside it
-    measures only the younger fires; in a city that has burnt for a while those are few. A look
-    from outside the box measures them all."""
-
-    def __init__(self, building_xy: np.ndarray, m_per_cycle: float, lookers_xy: np.ndarray | None = None) -> None:
+    def __init__(self, building_xy: np.ndarray, m_per_cycle: float) -> None:
         self.building_xy = building_xy
         self.m_per_cycle = m_per_cycle
-        points = building_xy if lookers_xy is None or not len(lookers_xy) else np.vstack([building_xy, lookers_xy])
-        self._lo, self._hi = (points.min(axis=0), points.max(axis=0)) if len(points) else (np.zeros(2), np.zeros(2))
-        diagonal2 = float(((self._hi - self._lo) ** 2).sum())
-        self._everywhere2 = diagonal2 * (1 + 1e-9) + 1e-6  # past rounding: d² ≤ this anywhere in the box
         self._for: tuple[int, np.ndarray] | None = None
         self._xy = self._reach2 = np.zeros(0)
-        self._everywhere = np.zeros(0, bool)
-        self._young = np.zeros(0, np.int64)
 
     def seen_from(self, xy: np.ndarray, ignited: np.ndarray, ignition_cycle: np.ndarray, cycle: int) -> np.ndarray:
         if len(ignited) == 0 or self.m_per_cycle <= 0:
@@ -117,12 +106,5 @@ class FarFires:
         if self._for is None or self._for[0] != cycle or self._for[1] is not ignited:
             reach = (cycle - ignition_cycle[ignited]) * self.m_per_cycle
             self._for, self._xy, self._reach2 = (cycle, ignited), self.building_xy[ignited], reach * reach
-            self._everywhere = self._reach2 >= self._everywhere2
-            self._young = np.flatnonzero(~self._everywhere)
-        if len(self._young) < len(ignited) and bool((xy >= self._lo).all() and (xy <= self._hi).all()):
-            young = self._young
-            seen = self._everywhere.copy()
-            seen[young] = ((self._xy[young] - xy) ** 2).sum(axis=1) <= self._reach2[young]
-            return ignited[seen]
         d2 = ((self._xy - xy) ** 2).sum(axis=1)
         return ignited[d2 <= self._reach2]

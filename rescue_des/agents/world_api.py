@@ -63,7 +63,7 @@ class AgentWorldAPI:
             from rescue_des.agents.perception import FarFires
 
             m = float(self.scenario.perception.far_fire_m_per_cycle)
-            self._far_fires = FarFires(self.city.building_xy, m, self.city.node_xy)
+            self._far_fires = FarFires(self.city.building_xy, m)
         return self._far_fires.seen_from(self.city.node_xy[node], self.ignited, self.ignition_cycle, self.cycle)
 
     def pour_water(self, building: int, amount: float) -> float:
