@@ -102,8 +102,8 @@ def main() -> None:
                 flush=True,
             )
             if alpha_rows:
-                scored = ScoredDecisions(rows)
-                changes.append((scenario.name, {r.name: changed_by(scored, r.alpha)["changed"] for r in alpha_rows}))
+                decisions = ScoredDecisions(rows)
+                changes.append((scenario.name, {r.name: changed_by(decisions, r.alpha)["changed"] for r in alpha_rows}))
     if alpha_rows:
         print()
         print("| α row | " + " | ".join(f"{name}: choices changed" for name, _ in changes) + " |")

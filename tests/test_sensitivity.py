@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from rescue_des import analysis, run
-from rescue_des.analysis.sensitivity import changed_by, decision_sensitivity
-from rescue_des.police.features import FEATURE_NAMES
+from rescue_des.analysis.sensitivity import HALF_UNIT, _changes, _scaled, changed_by, decision_sensitivity
+from rescue_des.police.features import FEATURE_NAMES, N_FEATURES
 
 ONES = [1.0] * 8
 
@@ -153,3 +154,20 @@ def test_a_weight_of_zero_ties_candidates_and_the_lower_path_takes_it():
     # 8 over 3, so their features differ beyond the decimals
     same = decision([3, 8], [feats(5, 5), feats(5, 5)], chosen=8)
     assert changed_by([same], self_only)["changed"] == 0.0 and changed_by([same], ONES)["not_greedy"] == 0
+
+
+def test_the_variants_scored_together_round_as_each_scored_alone() -> None:
+    """A lead of exactly the rounding margin decides on the last bit of the values: the 16
+    variants of a decision, scored in one pass, must round as each row scored alone does (a
+    matrix product of them all rounds otherwise and flips such choices)."""
+    rng = np.random.default_rng(3)
+    a = np.ones(N_FEATURES)
+    weights = _scaled(a)
+    paths = np.array([0.0, 1.0, 2.0])
+    for _ in range(100):
+        c0 = np.round(rng.random(N_FEATURES) * 10, 4)
+        for r, w in enumerate(weights):
+            c1 = c0.copy()
+            c1[int(rng.choice(np.flatnonzero(w == 1.0)))] += 2 * HALF_UNIT * float(np.abs(w).sum())
+            c = np.array([c0, c1, np.round(rng.random(N_FEATURES) * 10, 4)])
+            assert _changes(weights, c, paths, 0, a)[r] == _changes(w[None], c, paths, 0, a)[0]

@@ -82,13 +82,15 @@ def _decision_arrays(row: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray, int
 def _changes(weights: np.ndarray, c: np.ndarray, paths: np.ndarray, k: int, a: np.ndarray) -> np.ndarray:
     """For each row of ``weights`` (m × features), whether it would take another recorded
     candidate than ``k``, which the recorded weights ``a`` took: one of greater value beyond what
-    the features' rounding could account for (each value within ``HALF_UNIT · Σ|b|``, a
+    the features' rounding could account for (each value within ``HALF_UNIT · Σ|row|``, a
     difference within twice it), or one of a lower path index tied with it — the same to the
     recorded decimals on every feature the row weighs, as a feature of weight 0 makes many —
     which the police's argmax takes first (candidates go in path order). A tie that ``a`` had
     too is not counted: ``a`` took ``k`` over it, so their features differ beyond the recorded
-    decimals. All rows in one pass: a decision is scored again 16 times."""
-    v = weights @ c.T
+    decimals. The values are one matrix-vector product per row, the same float operations as
+    scoring that row alone (a matrix product rounds otherwise, and a lead equal to the margin
+    would then flip); the comparisons are batched."""
+    v = np.stack([c @ w for w in weights])
     beyond = v > (v[:, k] + 2 * HALF_UNIT * np.abs(weights).sum(axis=1))[:, None]
     differ = c != c[k]
     same_for_weights = ~(differ[None, :, :] & (weights != 0)[:, None, :]).any(axis=2)

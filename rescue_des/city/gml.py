@@ -597,7 +597,7 @@ def _entrance(
 
 
 def _whole_number(raw: str | None) -> int | None:
-    """A scenario attribute written as a whole number (spaces around allowed), else None."""
+    """A scenario attribute written as an integer (spaces around allowed), else None: the caller checks its range."""
     try:
         return int((raw or "").strip())
     except ValueError:
