@@ -484,7 +484,7 @@ def map_info_cmd(
     from rescue_des.city.summary import map_info
 
     scenario, prepared, blocks = _prepared_from(target)
-    info = map_info(prepared, blocks, scenario.disaster.passage_width)
+    info = map_info(prepared, blocks, scenario.disaster.passage_width, _lanes(scenario, prepared))
     if as_json:
         print(json.dumps(info))
         return
@@ -495,6 +495,13 @@ def map_info_cmd(
     for key, value in info.items():
         table.add_row(key, str(value))
     Console().print(table)
+
+
+def _lanes(scenario, prepared):
+    """The lanes the scenario's passage rule reads (None: the width rule)."""
+    from rescue_des.hazards.collapse import lanes_for
+
+    return lanes_for(scenario.disaster.passage, prepared.city.road_lanes)
 
 
 @map_app.command("render")
@@ -508,7 +515,13 @@ def map_render_cmd(
 
     check_output_file(out, "--out", ".png")
     scenario, prepared, blocks = _prepared_from(target)
-    render_city(prepared, out, block_width=blocks, passage_width=scenario.disaster.passage_width)
+    render_city(
+        prepared,
+        out,
+        block_width=blocks,
+        passage_width=scenario.disaster.passage_width,
+        lanes=_lanes(scenario, prepared),
+    )
     print(out)
 
 

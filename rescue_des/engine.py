@@ -131,6 +131,7 @@ class Simulation(AgentWorldAPI, RewardAccounting, ScriptRunner, ScoreSampler):
         # roads and people
         self.roads = Roads(city.road_width.astype(float), city.road_length.astype(float))
         self.roads.passage_width = scenario.disaster.passage_width
+        self.roads.lanes = collapse.lanes_for(scenario.disaster.passage, city.road_lanes)
         self.humans: Humans = make_humans(self.prepared)
         self.damage = injury.DamageState.new(self.humans.n, hp=HP_START)
         self.alive = np.ones(self.humans.n, bool)

@@ -25,6 +25,7 @@ def render_city(
     block_width: np.ndarray | None = None,
     passage_width: float = 2.0,
     title: str | None = None,
+    lanes: np.ndarray | None = None,
 ) -> Path:
     city = prepared.city
     out = Path(out)
@@ -57,7 +58,7 @@ def render_city(
     if block_width is not None:
         from rescue_des.hazards.collapse import passable
 
-        blocked = ~passable(city.road_width, block_width, passage_width)
+        blocked = ~passable(city.road_width, block_width, passage_width, lanes)
         partial = (block_width >= 1.0) & ~blocked
         if partial.any():
             ax.add_collection(LineCollection(segs[partial], colors="#ff9900", linewidths=1.0, zorder=4))

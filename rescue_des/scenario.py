@@ -109,6 +109,9 @@ class DisasterSection(_Section):
     passage_width: Annotated[float, Field(gt=0.0)] = (
         3.0  # metres a vehicle needs to pass (a road with no block always passes)
     )
+    # "lanes": RCRS legacy traffic's rule, a road passes while one of its lanes is free (maps
+    # from legacy road.bin, which records lanes; hazards.collapse.passable)
+    passage: Literal["width", "lanes"] = "width"
     civilians_only_score: bool = False  # RCRS LegacyScoreFunction counts civilians alone
     # false: the earthquake and aftershocks break buildings but lay no debris on the roads (the
     # same draws are made, so the runs stay paired with the others): every road passes, which
@@ -241,6 +244,7 @@ SETTABLE_KEYS = {
 KEYS_ADDED_SINCE_HASHES: dict[tuple[str, str], object] = {
     ("police", "knowledge"): "belief",
     ("map", "use_map_aftershocks"): True,
+    ("disaster", "passage"): "width",
 }
 
 
@@ -278,6 +282,16 @@ class Scenario(_Section):
                     if key != "refuges"
                     else f"population.refuges: counts apply to generated maps; a {self.map.format} map has its own refuges"
                 )
+        return self
+
+    @model_validator(mode="after")
+    def _lanes_need_a_legacy_map(self) -> Scenario:
+        """Only a legacy ``road.bin`` records lanes; the lanes rule elsewhere would silently be the width rule."""
+        if self.disaster.passage == "lanes" and self.map.format != "legacy":
+            raise ValueError(
+                f'disaster.passage: "lanes" needs the lane counts of a legacy map (road.bin); '
+                f'a {self.map.format} map has none (use "width")'
+            )
         return self
 
     @field_validator("name")

@@ -102,6 +102,7 @@ class Roads:
     width: np.ndarray
     length: np.ndarray
     passage_width: float = collapse.PASSAGE_WIDTH
+    lanes: np.ndarray | None = None  # (R, 2) under the lanes rule (``collapse.passable``)
     block0: np.ndarray = field(init=False)
     block: np.ndarray = field(init=False)
     blocked_length: np.ndarray = field(init=False)
@@ -133,7 +134,7 @@ class Roads:
         return before & ~self.passable()
 
     def passable(self) -> np.ndarray:
-        return collapse.passable(self.width, self.block, self.passage_width)
+        return collapse.passable(self.width, self.block, self.passage_width, self.lanes)
 
     def clear(self, road: int, m2: float) -> float:
         """Remove up to ``m2`` of repair cost from a road; returns what was cleared."""

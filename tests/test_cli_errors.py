@@ -155,6 +155,7 @@ def test_counts_are_bounded(cli, args, needles):
         ("[run]\ncycle_seconds = 0.1\n", "run.cycle_seconds"),
         ("[police]\nclear_rate = inf\n", "police.clear_rate"),
         ("[disaster]\npassage_width = nan\n", "disaster.passage_width"),
+        ('[disaster]\npassage = "lanes"\n', "disaster.passage"),  # a generated map records no lanes
         ('[[script]]\naction = "aftershock"\ncycle = 3\nintensity = 1\ncenter = [nan, 0]\n', "script[0].center"),
         (
             '[[script]]\naction = "set"\ncycle = 3\nkey = "disaster.random_ignition_rate"\nvalue = 1e30\n',

@@ -195,6 +195,22 @@ def test_repair_cost_and_passable():
     assert C.passable(width, block, passage_width=3.0).tolist() == [True, False, False, True, False]
 
 
+def test_the_lanes_rule_is_rcrs_legacy_traffics():
+    """Lane width = width / all lanes; the block covers half its width from each side; a lane is
+    lost once that half covers half of it (rounding half up); the road passes while a direction
+    keeps a lane. Worked by hand: a 3 m road of 1 + 1 lanes (1.5 m each) loses its lane at a
+    1.5 m block; an 8 m road of 2 + 2 lanes (2 m each) loses one lane at 2 m and both at 6 m."""
+    width = np.array([3.0, 3.0, 8.0, 8.0, 8.0, 8.0, 6.0, 6.0, 3.0])
+    block = np.array([1.49, 1.5, 1.99, 2.0, 5.99, 6.0, 0.0, 4.0, 3.0])
+    lanes = np.array([[1, 1], [1, 1], [2, 2], [2, 2], [2, 2], [2, 2], [1, 1], [2, 0], [0, 0]])
+    got = C.passable(width, block, 3.0, lanes).tolist()
+    # one-way 6 m road of 2 lanes (3 m each): a 4 m block covers 2 m a side, 0.67 of a lane: one lost
+    # no lanes recorded: the width rule (3 m − 3 m block < 3 m: closed)
+    assert got == [True, False, True, True, True, False, True, True, False]
+    assert C.passable(width, block, 3.0, None).tolist() == C.passable(width, block, 3.0).tolist()
+    assert C.lanes_for("width", lanes) is None and C.lanes_for("lanes", lanes) is lanes
+
+
 # ----------------------------------------------------------------------------- people
 
 

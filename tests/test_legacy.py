@@ -206,6 +206,15 @@ def test_a_road_without_width_is_an_error(written, width):
     assert "road.bin" in msg and "byte offset 56" in msg and f"width {width} mm" in msg
 
 
+def test_lanes_come_from_road_bin_and_negative_lanes_are_an_error(written):
+    assert load_legacy(written).road_lanes.tolist()[0] == [1, 1]  # the writer's one lane each way
+    _edit_ints(written / "road.bin", lambda ints: ints.__setitem__(19, 3))  # the first road's linesToTail
+    assert load_legacy(written).road_lanes.tolist()[0] == [1, 3]
+    _edit_ints(written / "road.bin", lambda ints: ints.__setitem__(18, -1))  # its linesToHead
+    msg = _error(written)
+    assert "road.bin" in msg and "byte offset 72" in msg and "-1 lanes toward head" in msg
+
+
 def test_a_building_without_apexes_and_a_twice_given_id_are_errors(written):
     path = written / "building.bin"
     original = path.read_bytes()
@@ -306,3 +315,38 @@ def test_building_codes_beyond_steel_are_concrete_as_in_rcrs(written):
 
     _edit_ints(written / "building.bin", codes)
     assert load_legacy(written).building_material[:3].tolist() == [2, 2, 1]
+
+
+def test_a_run_under_the_lanes_rule_opens_what_the_width_rule_keeps_shut(tmp_path):
+    """The 3 m roads of the tiny city (one lane each way, 1.5 m) with a 1 m block: shut for the
+    width rule (2 m free < 3 m), open for RCRS legacy traffic's (a third of a lane covered); the
+    run, its start count and its MCAP cycle summary all follow the scenario's rule."""
+    from dataclasses import replace
+
+    from rescue_des import run
+    from rescue_des.analysis.recording import load
+    from rescue_des.engine import Simulation
+    from rescue_des.scenario import parse_scenario
+
+    city = make_tiny_city()
+    block = np.where(city.road_width == 3.0, 1.0, 0.0)
+    write_legacy(replace(city, initial_block_width=block), tmp_path / "m")
+    narrow = int((block > 0).sum())
+    assert narrow == 2
+    starts = {}
+    for rule in ("width", "lanes"):
+        scen = parse_scenario(
+            {
+                "name": f"t-{rule}",
+                "map": {"format": "legacy", "path": str(tmp_path / "m")},
+                "disaster": {"intensity": 0.0, "passage": rule},
+            }
+        )
+        sim = Simulation(scen, seed=1, cycles=2, responders="none")
+        assert (sim.roads.lanes is None) == (rule == "width")
+        mcap = tmp_path / f"{rule}.mcap"
+        result = run(scen, seed=1, cycles=2, responders="none", mcap=mcap)
+        starts[rule] = result.to_dict()["blocked_roads_start"]
+        summaries = [r for r in load(mcap).events.to_pylist() if r.get("kind") == "CycleSummary"]
+        assert summaries and all(s["impassable_roads"] == starts[rule] for s in summaries)
+    assert starts == {"width": narrow, "lanes": 0}

@@ -120,16 +120,25 @@ def read_roads(path: Path) -> dict[str, np.ndarray]:
     r = _IntReader(path)
     n = r.count(min_record_ints=17)
     out = {k: np.empty(n, np.int64) for k in ("id", "head", "tail", "length", "width", "block")}
+    out["lanes"] = np.empty((n, 2), np.int64)
     for k in range(n):
         r.one("record size")
         rec = r.take(16, "road")
         out["id"][k], out["head"][k], out["tail"][k], out["length"][k] = rec[:4]
         out["width"][k], out["block"][k] = rec[9], rec[10]
+        out["lanes"][k] = rec[13], rec[14]  # linesToHead, linesToTail
         if rec[9] <= 0:  # a road of no width passes nothing: a broken record, not a map
             raise MapFormatError(
                 f"byte offset {4 * (r.pos - 16 + 9)}: road {out['id'][k]} has width {rec[9]} mm, expected > 0",
                 path=path,
             )
+        for field_index in (13, 14):
+            if rec[field_index] < 0:
+                raise MapFormatError(
+                    f"byte offset {4 * (r.pos - 16 + field_index)}: road {out['id'][k]} has "
+                    f"{rec[field_index]} lanes {'toward head' if field_index == 13 else 'toward tail'}, expected ≥ 0",
+                    path=path,
+                )
     r.done()
     _unique(out["id"], "road", path)
     return out
@@ -388,6 +397,7 @@ def load_legacy(folder: str | Path) -> City:
         road_tail=tail,
         road_length=length,
         road_width=width,
+        road_lanes=roads["lanes"],
         building_xy=b["xy"],
         building_footprint=tuple(b["footprints"]),
         building_floors=np.maximum(b["floors"], 1),

@@ -77,6 +77,7 @@ class City:
     refuge_beds: np.ndarray | None = None  # (len(refuges),) capacity, -1 = unlimited
     population: Population = field(default_factory=Population.empty)
     initial_block_width: np.ndarray | None = None  # (R,) metres, from blockades.lst
+    road_lanes: np.ndarray | None = None  # (R, 2) lanes toward head and tail (legacy road.bin)
     aftershocks: tuple[tuple[int, float], ...] = ()  # (cycle, RCRS intensity) from a GML scenario.xml
     node_ids: np.ndarray | None = None
     road_ids: np.ndarray | None = None

@@ -24,15 +24,19 @@ INFO_KEYS = (
 )
 
 
-def map_info(prepared: PreparedCity, block_width: np.ndarray | None, passage_width: float = 2.0) -> dict:
-    """``blocked_roads`` counts impassable roads (free width below the passage width, as
-    ``run`` counts them); ``building_area_m2`` is the total floor area (ground × floors)."""
+def map_info(
+    prepared: PreparedCity, block_width: np.ndarray | None, passage_width: float = 2.0, lanes: np.ndarray | None = None
+) -> dict:
+    """``blocked_roads`` counts impassable roads (by the scenario's passage rule, as ``run``
+    counts them); ``building_area_m2`` is the total floor area (ground × floors)."""
     from rescue_des.hazards.collapse import passable
 
     city = prepared.city
     pop = city.population
     blocked = (
-        0 if block_width is None else int(np.count_nonzero(~passable(city.road_width, block_width, passage_width)))
+        0
+        if block_width is None
+        else int(np.count_nonzero(~passable(city.road_width, block_width, passage_width, lanes)))
     )
     w, h = city.extent()
     return {

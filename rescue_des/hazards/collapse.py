@@ -40,6 +40,10 @@ Modelling choices where SPEC leaves room (each is tested):
 * **Passable**: ``width − block ≥ passage_width`` (the scenario's ``[disaster] passage_width``,
   3 m by default; the function's own default is SPEC's example of 2 m), and a road with no block
   at all is always passable (some legacy roads are narrower than that and must stay usable).
+  ``[disaster] passage = "lanes"`` takes RCRS legacy traffic's rule on maps that record lanes
+  (legacy ``road.bin``): a road passes while one of its lanes stays free (``passable``). On
+  Virtual City's ``blockades.lst`` it closes 209 roads where the 3 m rule closes 185: its lanes
+  are 1.5–5 m wide, so a block closes a narrow two-lane road once it covers one lane.
 * **Buriedness bands**: partial ``0 < b ≤ 25``, half ``25 < b ≤ 50``, all ``b > 50``;
   brokenness 0 never buries. A buried person gets exactly the table value.
 * **Injuries** follow the *RCRS* misc simulator (``misc.injury.*``): everyone inside a building
@@ -234,11 +238,35 @@ def repair_cost(block_width: np.ndarray, road_length: np.ndarray) -> np.ndarray:
     return np.asarray(block_width, dtype=float) * np.asarray(road_length, dtype=float)
 
 
-def passable(road_width: np.ndarray, block_width: np.ndarray, passage_width: float = PASSAGE_WIDTH) -> np.ndarray:
-    """True where ``width − block ≥ passage_width``, or where the road carries no block."""
+def passable(
+    road_width: np.ndarray,
+    block_width: np.ndarray,
+    passage_width: float = PASSAGE_WIDTH,
+    lanes: np.ndarray | None = None,
+) -> np.ndarray:
+    """True where a vehicle gets through: ``width − block ≥ passage_width``, or where the road
+    carries no block. With ``lanes`` ((R, 2): lanes toward head and toward tail, as a legacy
+    ``road.bin`` gives them), RCRS legacy traffic's rule instead (its ``traffic`` simulator's
+    road: lane width = width / all lanes; the block covers half its width from each side; a
+    lane is lost once the block's half covers half of it, rounding half up; the road passes
+    while a direction keeps a lane). A road with no lanes recorded passes by width."""
     width = np.asarray(road_width, dtype=float)
     block = np.asarray(block_width, dtype=float)
-    return (width - block >= passage_width) | (block <= 0.0)
+    by_width = (width - block >= passage_width) | (block <= 0.0)
+    if lanes is None:
+        return by_width
+    lanes = np.asarray(lanes)
+    total = lanes.sum(axis=1)
+    has_lanes = total > 0
+    lane_width = width / np.where(has_lanes, total, 1)
+    lost = np.floor(block / 2.0 / np.where(lane_width > 0, lane_width, 1.0) + 0.5)
+    by_lanes = (lost < lanes.max(axis=1)) | (block <= 0.0)
+    return np.where(has_lanes, by_lanes, by_width)
+
+
+def lanes_for(passage: str, road_lanes: np.ndarray | None) -> np.ndarray | None:
+    """The lanes ``passable`` takes under a scenario's ``[disaster] passage`` rule."""
+    return road_lanes if passage == "lanes" else None
 
 
 def _band(brokenness: np.ndarray) -> np.ndarray:

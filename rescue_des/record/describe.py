@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rescue_des import events as ev
+from rescue_des.hazards.collapse import passable
 from rescue_des.police.features import FEATURE_NAMES
 
 DEBUG, INFO, WARN, ERROR = "DEBUG", "INFO", "WARN", "ERROR"
@@ -123,13 +124,16 @@ def describe(event: ev.Event) -> LogLine | None:
     return None
 
 
-def cycle_summary(event: ev.CycleState, road_width: np.ndarray, passage_width: float) -> dict:
-    """The JSON-sized digest of a CycleState: counts per fieryness, blockades, humans."""
+def cycle_summary(
+    event: ev.CycleState, road_width: np.ndarray, passage_width: float, lanes: np.ndarray | None = None
+) -> dict:
+    """The JSON-sized digest of a CycleState: counts per fieryness, blockades, humans (impassable
+    by the run's own rule, ``collapse.passable``)."""
     fier = np.asarray(event.fieryness)
     counts = np.bincount(np.clip(fier.astype(np.int64), 0, N_FIERYNESS - 1), minlength=N_FIERYNESS)
     block = np.asarray(event.block_width, dtype=float)
     debris = block > 0
-    impassable = debris & (np.asarray(road_width, float) - block < passage_width)
+    impassable = ~passable(road_width, block, passage_width, lanes)
     temp = np.asarray(event.temperature, dtype=float)
     hp = np.asarray(event.human_hp)
     return {

@@ -26,7 +26,7 @@ from mcap.writer import CompressionType, Writer
 
 from rescue_des import events as ev
 from rescue_des.city.prepared import PreparedCity
-from rescue_des.hazards.collapse import PASSAGE_WIDTH
+from rescue_des.hazards.collapse import PASSAGE_WIDTH, lanes_for
 from rescue_des.record import schemas
 from rescue_des.record.describe import FOXGLOVE_LEVEL, cycle_summary, describe
 from rescue_des.record.sink import EPOCH_NS, check_meta
@@ -106,6 +106,7 @@ class McapSink:
         scenario = meta.get("scenario") or {}
         self._passage = float((scenario.get("disaster") or {}).get("passage_width", PASSAGE_WIDTH))
         self._road_width = np.asarray(city.road_width, float)
+        self._lanes = lanes_for(str((scenario.get("disaster") or {}).get("passage", "width")), city.road_lanes)
         self._last_flush_cycle = 0
         self._pending: list[ev.Event] = []
         self.counts = {}
@@ -147,7 +148,7 @@ class McapSink:
 
     def _encode(self, event: ev.Event) -> None:
         if isinstance(event, ev.CycleState):
-            self._write("/events", event.time, cycle_summary(event, self._road_width, self._passage))
+            self._write("/events", event.time, cycle_summary(event, self._road_width, self._passage, self._lanes))
             return
         self._write(schemas.TOPIC_OF_KIND.get(event.kind, "/events"), event.time, event.to_dict())
         line = describe(event)
