@@ -42,8 +42,10 @@ Modelling choices where SPEC leaves room (each is tested):
   at all is always passable (some legacy roads are narrower than that and must stay usable).
   ``[disaster] passage = "lanes"`` takes RCRS legacy traffic's rule on maps that record lanes
   (legacy ``road.bin``): a road passes while one of its lanes stays free (``passable``). On
-  Virtual City's ``blockades.lst`` it closes 209 roads where the 3 m rule closes 185: its lanes
-  are 1.5–5 m wide, so a block closes a narrow two-lane road once it covers one lane.
+  Virtual City's ``blockades.lst`` both rules shut the same 253 roads at the start; they differ
+  while a road is cleared (the lane rule opens a 3 m road of one lane each way at half its
+  block, the width rule once it is clear). Not the default: the same kind of world (README,
+  calibration notes), and every vc2006 figure would move.
 * **Buriedness bands**: partial ``0 < b ≤ 25``, half ``25 < b ≤ 50``, all ``b > 50``;
   brokenness 0 never buries. A buried person gets exactly the table value.
 * **Injuries** follow the *RCRS* misc simulator (``misc.injury.*``): everyone inside a building
