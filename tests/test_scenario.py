@@ -101,15 +101,19 @@ def test_script_values_and_times_are_checked(tmp_path, text, expected):
 
 
 def test_clairvoyant_police_are_another_content_and_the_default_keeps_its_hash():
-    """``[police] knowledge`` left at "belief" and ``[map] use_map_aftershocks`` at true are left
-    out of the content hash (resumed chains and landscapes from before the keys still match);
-    "truth" and false are other content."""
+    """``[police] knowledge`` left at "belief", ``[map] use_map_aftershocks`` at true and
+    ``[disaster] passage`` at "width" are left out of the content hash (resumed chains and
+    landscapes from before the keys still match); "truth", false and "lanes" are other content."""
     scen = Scenario()
     assert scen.with_changes(**{"police.knowledge": "belief"}).content_sha256() == scen.content_sha256()
     assert scen.with_changes(**{"police.knowledge": "truth"}).content_sha256() != scen.content_sha256()
     assert scen.with_changes(**{"map.use_map_aftershocks": True}).content_sha256() == scen.content_sha256()
     assert scen.with_changes(**{"map.use_map_aftershocks": False}).content_sha256() != scen.content_sha256()
+    legacy = scen.with_changes(**{"map.format": "legacy", "map.path": "somewhere"})
+    assert legacy.with_changes(**{"disaster.passage": "width"}).content_sha256() == legacy.content_sha256()
+    assert legacy.with_changes(**{"disaster.passage": "lanes"}).content_sha256() != legacy.content_sha256()
     data = scen.model_dump(mode="json")
     del data["police"]["knowledge"]
     del data["map"]["use_map_aftershocks"]
+    del data["disaster"]["passage"]
     assert scen.content_sha256() == hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
