@@ -209,6 +209,9 @@ def test_the_lanes_rule_is_rcrs_legacy_traffics():
     assert got == [True, False, True, True, True, False, True, True, False]
     assert C.passable(width, block, 3.0, None).tolist() == C.passable(width, block, 3.0).tolist()
     assert C.lanes_for("width", lanes) is None and C.lanes_for("lanes", lanes) is lanes
+    # exactly one and a half lanes' half, in millimetres as RCRS counts: 834 / 2 / (1112 / 4) = 1.5,
+    # rounded up to 2 of 2 lanes lost (in metres the quotient lands just under 1.5)
+    assert C.passable(np.array([1.112]), np.array([0.834]), 3.0, np.array([[2, 2]])).tolist() == [False]
 
 
 # ----------------------------------------------------------------------------- people

@@ -101,3 +101,10 @@ def test_the_readme_networkx_example_prints_what_the_readme_says():
     with contextlib.redirect_stdout(out):
         exec(compile(code, "README.md", "exec"), {})
     assert out.getvalue().split()[0] == claimed, out.getvalue()
+
+
+def test_legacy_edges_carry_their_lanes(tiny_city):
+    assert "lanes_to_head" not in next(iter(to_networkx(tiny_city).edges(data=True)))[2]
+    lanes = np.tile([2, 1], (tiny_city.n_roads, 1))
+    g = to_networkx(replace(tiny_city, road_lanes=lanes))
+    assert all(d["lanes_to_head"] == 2 and d["lanes_to_tail"] == 1 for _, _, d in g.edges(data=True))

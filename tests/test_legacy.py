@@ -350,3 +350,38 @@ def test_a_run_under_the_lanes_rule_opens_what_the_width_rule_keeps_shut(tmp_pat
         summaries = [r for r in load(mcap).events.to_pylist() if r.get("kind") == "CycleSummary"]
         assert summaries and all(s["impassable_roads"] == starts[rule] for s in summaries)
     assert starts == {"width": narrow, "lanes": 0}
+
+
+def test_the_writer_keeps_a_maps_lanes(tmp_path):
+    from dataclasses import replace
+
+    city = make_tiny_city()
+    lanes = np.tile([2, 2], (city.n_roads, 1))
+    lanes[0] = (3, 0)  # a one-way road
+    write_legacy(replace(city, road_lanes=lanes), tmp_path)
+    assert load_legacy(tmp_path).road_lanes.tolist() == lanes.tolist()
+
+
+def test_the_mcap_summary_follows_a_scripted_passage_width(tmp_path):
+    """A script that sets ``disaster.passage_width`` changes the run's rule: the cycle summaries
+    count impassable roads by the new width from then on, as the run does."""
+    from dataclasses import replace
+
+    from rescue_des import run
+    from rescue_des.analysis.recording import load
+    from rescue_des.scenario import parse_scenario
+
+    city = make_tiny_city()
+    write_legacy(replace(city, initial_block_width=np.where(city.road_width == 3.0, 1.0, 0.0)), tmp_path / "m")
+    scen = parse_scenario(
+        {
+            "name": "t",
+            "map": {"format": "legacy", "path": str(tmp_path / "m")},
+            "disaster": {"intensity": 0.0},
+            "script": [{"cycle": 3, "action": "set", "key": "disaster.passage_width", "value": 2.0}],
+        }
+    )
+    run(scen, seed=1, cycles=6, responders="none", mcap=tmp_path / "t.mcap")
+    summaries = [r for r in load(tmp_path / "t.mcap").events.to_pylist() if r.get("kind") == "CycleSummary"]
+    by_cycle = {s["cycle"]: s["impassable_roads"] for s in summaries}
+    assert by_cycle[1] == 2 and by_cycle[5] == 0  # 2 m free: shut at 3 m, open at 2 m

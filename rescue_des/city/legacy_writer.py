@@ -61,6 +61,8 @@ def write_legacy(city: City, folder: str | Path, first_id: int = 1000) -> dict[s
     _write_records(folder / "node.bin", (5, 0, 0), nodes, size_counts_itself=True)
 
     length, width = _mm(city.road_length), _mm(city.road_width)
+    # linesToHead, linesToTail: the map's own, else one lane each way
+    lanes = city.road_lanes.tolist() if city.road_lanes is not None else [[1, 1]] * r
     roads = [
         [
             int(road_ids[k]),
@@ -76,8 +78,7 @@ def write_legacy(city: City, folder: str | Path, first_id: int = 1000) -> dict[s
             0,
             0,
             0,
-            1,
-            1,
+            *lanes[k],
             0,
         ]
         for k in range(r)

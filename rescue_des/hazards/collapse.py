@@ -260,8 +260,11 @@ def passable(
     lanes = np.asarray(lanes)
     total = lanes.sum(axis=1)
     has_lanes = total > 0
-    lane_width = width / np.where(has_lanes, total, 1)
-    lost = np.floor(block / 2.0 / np.where(lane_width > 0, lane_width, 1.0) + 0.5)
+    # in whole millimetres, as RCRS keeps width and block: the same double arithmetic, so a block
+    # of exactly half a lane rounds as there (in metres, 834 mm / 2 / 278 mm lands under 1.5)
+    width_mm = np.maximum(np.rint(width * 1000.0), 1.0)
+    block_mm = np.rint(block * 1000.0)
+    lost = np.floor(block_mm / 2.0 / (width_mm / np.where(has_lanes, total, 1)) + 0.5)
     by_lanes = (lost < lanes.max(axis=1)) | (block <= 0.0)
     return np.where(has_lanes, by_lanes, by_width)
 

@@ -150,6 +150,8 @@ class McapSink:
         if isinstance(event, ev.CycleState):
             self._write("/events", event.time, cycle_summary(event, self._road_width, self._passage, self._lanes))
             return
+        if isinstance(event, ev.ScriptFired) and event.detail.get("key") == "disaster.passage_width":
+            self._passage = float(event.detail["value"])  # the run's rule from now on: the summaries follow it
         self._write(schemas.TOPIC_OF_KIND.get(event.kind, "/events"), event.time, event.to_dict())
         line = describe(event)
         if line is not None:
