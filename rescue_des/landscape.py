@@ -308,17 +308,15 @@ class UniformChoices:
 def choices_changed(row: Row, choices: UniformChoices) -> float | None:
     """The share of uniform's recorded choices that ``row``'s α would have changed (None for a
     row without an α, or with no choices logged: a run log of an earlier version)."""
-    from rescue_des.analysis.sensitivity import changed_by
+    from rescue_des.analysis.sensitivity import changed_by, changed_count
 
     alpha = row.shown_alpha()
     if alpha is None or row.changes or not choices.decisions:
         return None
     if row.per_police:  # a store: each police's own α on its own decisions
-        scored = changed = 0
-        for index, a in row.per_police.items():
-            out = changed_by(choices.scored(str(index)), a)
-            scored += out["scored"]
-            changed += round((out["changed"] or 0.0) * out["scored"])
+        mine = {index: choices.scored(str(index)) for index in row.per_police}
+        scored = sum(d.counts["scored"] for d in mine.values())
+        changed = sum(changed_count(d, np.asarray(row.per_police[i], float)) for i, d in mine.items())
         return changed / scored if scored else None
     return changed_by(choices.scored(), alpha)["changed"]
 

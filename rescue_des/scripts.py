@@ -16,15 +16,11 @@ from rescue_des.scenario import Scenario, ScriptEntry
 
 
 class ScriptRunner:
-    def _instant(self, entry: ScriptEntry) -> float:
-        """When an entry acts: at its ``at``, or just after the physics of its cycle, so that the
-        action is seen in the next sample."""
-        return entry.at if entry.at is not None else entry.cycle * self.dt + 0.5
-
     def _scripted(self, entry: ScriptEntry, announce: bool = True):
-        """Apply ``entry`` at its instant; ``announce`` emits ``ScriptFired`` (a map's own
-        aftershock is not the script's: it emits its ``Aftershock`` only)."""
-        yield self.env.timeout(self._instant(entry))
+        """Apply ``entry`` at its ``at``, or just after the physics of its cycle (so that the action
+        is seen in the next sample); ``announce`` emits ``ScriptFired`` (a map's own aftershock is
+        not the script's: it emits its ``Aftershock`` only)."""
+        yield self.env.timeout(entry.at if entry.at is not None else entry.cycle * self.dt + 0.5)
         detail = self.apply_script(entry)
         if announce:
             self.emit(ev.ScriptFired(self.now, self.cycle, action=entry.action, detail=detail))

@@ -155,9 +155,14 @@ def changed_by(rows: Iterable[dict[str, Any]] | ScoredDecisions, alpha: Sequence
     if b.shape != (N_FEATURES,) or not np.isfinite(b).all():
         raise ValueError(f"alpha: expected {N_FEATURES} finite numbers, got {list(alpha)!r}")
     decisions = rows if isinstance(rows, ScoredDecisions) else ScoredDecisions(rows)
-    changed = sum(bool(_changes(b[None], c, paths, k, a)[0]) for a, c, paths, k in decisions.arrays)
     scored = decisions.counts["scored"]
-    return {**decisions.counts, "changed": changed / scored if scored else None}
+    return {**decisions.counts, "changed": changed_count(decisions, b) / scored if scored else None}
+
+
+def changed_count(decisions: ScoredDecisions, alpha: np.ndarray) -> int:
+    """How many of the scored decisions ``alpha`` would have changed (``changed_by``'s share, as a
+    count: several police's counts add up)."""
+    return sum(bool(_changes(alpha[None], c, paths, k, a)[0]) for a, c, paths, k in decisions.arrays)
 
 
 def decision_sensitivity(rows: Iterable[dict[str, Any]]) -> dict[str, Any]:
