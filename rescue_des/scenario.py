@@ -161,6 +161,18 @@ class PerceptionSection(_Section):
     far_fire_m_per_cycle: Annotated[float, Field(ge=0)] = 10.0
 
 
+class MovementSection(_Section):
+    """How fast people move along the roads, in metres per minute (one cycle of 60 s).
+
+    The defaults are RCRS's traffic3 simulator (today's kernel): rescue agents 0.7 m/s, civilians
+    0.2 m/s, so 40 and 12 m per minute. The papers' 2006 kernel ran the legacy (Morimoto) traffic
+    simulator, whose cars drove at most 20 km/h (333 m per minute) and civilians walked 3 km/h
+    (50 m): see the README's calibration notes for what that does to the papers' map."""
+
+    agent_m_per_min: Annotated[float, Field(gt=0, le=100_000)] = 40.0
+    civilian_m_per_min: Annotated[float, Field(gt=0, le=100_000)] = 12.0
+
+
 class CommsSection(_Section):
     voice: VoiceSection = VoiceSection()
     radio: RadioSection = RadioSection()
@@ -245,6 +257,8 @@ KEYS_ADDED_SINCE_HASHES: dict[tuple[str, str], object] = {
     ("police", "knowledge"): "belief",
     ("map", "use_map_aftershocks"): True,
     ("disaster", "passage"): "width",
+    ("movement", "agent_m_per_min"): 40.0,
+    ("movement", "civilian_m_per_min"): 12.0,
 }
 
 
@@ -259,6 +273,7 @@ class Scenario(_Section):
     fire: FireSection = FireSection()
     fire_brigades: FireBrigadesSection = FireBrigadesSection()
     perception: PerceptionSection = PerceptionSection()
+    movement: MovementSection = MovementSection()
     comms: CommsSection = CommsSection()
     police: PoliceSection = PoliceSection()
     recording: RecordingSection = RecordingSection()
@@ -337,6 +352,8 @@ class Scenario(_Section):
         for (section, key), default in KEYS_ADDED_SINCE_HASHES.items():
             if data[section][key] == default:  # at its default, left out: older hashes stay valid
                 del data[section][key]
+                if not data[section]:  # a section added since, at its defaults
+                    del data[section]
         content = json.dumps(data, sort_keys=True)
         return hashlib.sha256(content.encode()).hexdigest()
 

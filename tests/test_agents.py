@@ -9,12 +9,12 @@ Grid roads: 1 = 0–3, 3 = 1–4, 5 = 3–4, 7 = 4–5, 8 = 4–7.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from rescue_des.agents.base import AGENT_SPEED
 from rescue_des.city.model import Population
 from rescue_des.city.prepared import PreparedCity, prepare_city
 from rescue_des.engine import Simulation
@@ -220,7 +220,7 @@ def test_ambulance_unburies_loads_and_delivers_civilian_to_refuge() -> None:
     load, unload = acts[3], acts[4]
     assert load.cycle == 5
     # loading takes a cycle, then 200 m at 40 m per cycle
-    assert unload.time == pytest.approx(load.time + sim.dt + 200.0 / AGENT_SPEED)
+    assert unload.time == pytest.approx(load.time + sim.dt + 200.0 / (40.0 / 60.0))
     assert unload.detail == "refuge=3"
 
     assert sim.humans.building[civ] in city.refuges and sim.humans.building[civ] == 3
@@ -235,6 +235,30 @@ def test_ambulance_unburies_loads_and_delivers_civilian_to_refuge() -> None:
     after = [loss[c] for c in range(unload.cycle + 1, 17)]
     assert min(before) >= 10 and before == sorted(before)  # untreated, a serious injury costs ≥ 10 HP a cycle, growing
     assert after == sorted(after, reverse=True) and after[-1] == 0
+
+
+# ---- people move at their scenario's [movement] speeds -------------------------------------
+@pytest.mark.parametrize("agent_m, civilian_m", [(40.0, 12.0), (333.0, 50.0)])
+def test_people_move_at_the_scenario_speeds(agent_m, civilian_m) -> None:
+    """An ambulance carries a civilian 200 m at ``agent_m_per_min``; an unhurt civilian walks
+    to the refuge at ``civilian_m_per_min``: each road it starts is the last one's length later."""
+    prepared = tiny(civilians=[0, 0], ambulance_teams=[0])
+    city = prepared.city
+    scen = calm(**{"movement.agent_m_per_min": agent_m, "movement.civilian_m_per_min": civilian_m})
+    rec = Recorder(AgentAction)
+    sim = Simulation(scen, seed=1, cycles=30, prepared=prepared, police="none", sinks=[rec])
+    carried, walker = 0, 1
+    sim.env.run(until=1.5 * sim.dt)
+    sim.humans.buried[carried] = 1.0
+    sim.damage.collapse[carried] = 10.0
+    sim.run()
+    acts = {a.action: a for a in rec.actions(2)}
+    assert acts["unload"].time == pytest.approx(acts["load"].time + sim.dt + 200.0 / (agent_m / 60.0))
+    walks = sorted((t, r) for r, ws in sim.road_walkers.items() for t, h in ws if h == walker)
+    assert len(walks) >= 2
+    for (t0, r0), (t1, _) in itertools.pairwise(walks):
+        assert t1 - t0 == pytest.approx(float(city.road_length[r0]) / (civilian_m / 60.0))
+    assert sim.humans.building[walker] in city.refuges
 
 
 # ---- a fire brigade lowers the fire's energy ----------------------------------------------

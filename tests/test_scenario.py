@@ -61,6 +61,8 @@ def test_schema_is_json_and_lists_sections():
         ("[fire_brigades]\nleast_fiery_stage_m = -1\n", "key fire_brigades.least_fiery_stage_m"),
         ('[disaster]\ndebris = "sometimes"\n', "key disaster.debris"),
         ('[police]\nknowledge = "everything"\n', "key police.knowledge"),
+        ("[movement]\nagent_m_per_min = 0\n", "key movement.agent_m_per_min"),
+        ('[movement]\ncivilian_m_per_min = "slow"\n', "key movement.civilian_m_per_min"),
         ("[map\n", "malformed TOML"),
         ('base_dir = "/"\n', "unknown key"),
     ],
@@ -102,7 +104,7 @@ def test_script_values_and_times_are_checked(tmp_path, text, expected):
 
 def test_clairvoyant_police_are_another_content_and_the_default_keeps_its_hash():
     """``[police] knowledge`` left at "belief", ``[map] use_map_aftershocks`` at true and
-    ``[disaster] passage`` at "width" are left out of the content hash (resumed chains and
+    ``[disaster] passage`` at "width" and ``[movement]`` at its speeds are left out of the content hash (resumed chains and
     landscapes from before the keys still match); "truth", false and "lanes" are other content."""
     scen = Scenario()
     assert scen.with_changes(**{"police.knowledge": "belief"}).content_sha256() == scen.content_sha256()
@@ -112,8 +114,11 @@ def test_clairvoyant_police_are_another_content_and_the_default_keeps_its_hash()
     legacy = scen.with_changes(**{"map.format": "legacy", "map.path": "somewhere"})
     assert legacy.with_changes(**{"disaster.passage": "width"}).content_sha256() == legacy.content_sha256()
     assert legacy.with_changes(**{"disaster.passage": "lanes"}).content_sha256() != legacy.content_sha256()
+    for key, other in (("movement.agent_m_per_min", 333.0), ("movement.civilian_m_per_min", 50.0)):
+        assert scen.with_changes(**{key: other}).content_sha256() != scen.content_sha256()
     data = scen.model_dump(mode="json")
     del data["police"]["knowledge"]
     del data["map"]["use_map_aftershocks"]
     del data["disaster"]["passage"]
+    del data["movement"]  # a section added since: at its defaults, as if it were not there
     assert scen.content_sha256() == hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()

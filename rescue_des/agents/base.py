@@ -18,9 +18,6 @@ from rescue_des.comms import Item, Packet
 from rescue_des.events import AgentAction
 from rescue_des.world import KIND_NAMES
 
-AGENT_SPEED = 40.0 / 60.0  # m/s: RCRS ≈ 0.7 m/s, 40 m per cycle
-CIVILIAN_SPEED = 12.0 / 60.0  # m/s: ≈ 12 m per cycle
-
 
 def hear_all(agents: list[Agent], packet: Packet, t: float) -> None:
     """Deliver one message to all its receivers: the road and fire arrays of every receiver's
@@ -46,7 +43,7 @@ def hear_all(agents: list[Agent], packet: Packet, t: float) -> None:
 
 class Agent:
     kind: int = -1
-    speed: float = AGENT_SPEED
+    speed_key = "agent_m_per_min"  # this kind's speed in the scenario's [movement] (RCRS traffic3: 0.7 m/s)
     uses_radio: bool = True
     reacts_to_news = False  # True where ``on_heard`` does something (police)
     resting = None  # a civilian asleep in a refuge (``Civilian.rest``) neither acts nor hears
@@ -55,6 +52,7 @@ class Agent:
         self.sim = sim
         self.h = int(human)
         self.index = index  # position among agents of its kind
+        self.speed = getattr(sim.scenario.movement, self.speed_key) / 60.0  # m/s
         store = getattr(sim, "belief_store", None)
         self.belief = (
             Belief(sim.city.n_roads, sim.city.n_buildings)

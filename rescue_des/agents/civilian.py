@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Generator
 
-from rescue_des.agents.base import CIVILIAN_SPEED, Agent
+from rescue_des.agents.base import Agent
 from rescue_des.comms import Item
 from rescue_des.world import CIVILIAN
 
@@ -20,7 +20,7 @@ SHOUT_EVERY = 3  # cycles between two calls for help of a buried civilian
 
 class Civilian(Agent):
     kind = CIVILIAN
-    speed = CIVILIAN_SPEED
+    speed_key = "civilian_m_per_min"  # RCRS traffic3: 0.2 m/s
     uses_radio = False
 
     def perceive(self, force: bool = False) -> None:
