@@ -26,7 +26,7 @@ import pytest
 from rescue_des import analysis, load_scenario
 from rescue_des.experiments import ChainSpec, run_chain
 from rescue_des.police.coefficients import load_coefficients
-from rescue_des.reproduce import _scenario_or_default
+from rescue_des.reproduce import REPO_SCENARIOS
 
 SEED = int(os.environ.get("KILL_SEED", "0"))
 
@@ -117,13 +117,17 @@ def test_killed_learn_leaves_old_or_new_files_and_resume_finishes_the_chain(tmp_
     assert [r["digest"] for r in rows] == uninterrupted_prl, why
 
 
-REPRODUCE = ["reproduce", "belbic", "--runs", "4", "--cycles", "60", "--jobs", "2", "--record", "none", "--out", "b"]
+# the generated stand-in named outright: without it, reproduce takes the papers' map wherever the
+# map search finds it (RESCUE_DES_MAPS, or ../shared/maps beside the working folder), the fixture not
+STAND_IN = REPO_SCENARIOS / "belbic_vc.toml"
+REPRODUCE = ["reproduce", "belbic", "--scenario", str(STAND_IN), "--runs", "4", "--cycles", "60", "--jobs", "2"]
+REPRODUCE += ["--record", "none", "--out", "b"]
 
 
 @pytest.fixture(scope="module")
 def uninterrupted_belbic(tmp_path_factory) -> dict[str, list[str]]:
     out = tmp_path_factory.mktemp("whole")
-    scen = _scenario_or_default(None, "belbic_vc.toml")
+    scen = load_scenario(STAND_IN)
     return {
         name: [r["digest"] for r in run_chain(ChainSpec(scen, method, 4, str(out / name), cycles=60)).rows]
         for name, method in (("chain", "belbic"), ("uniform", "uniform"))
