@@ -292,7 +292,7 @@ class Simulation(AgentWorldAPI, RewardAccounting, ScriptRunner, ScoreSampler):
 
     def ignite(self, buildings: np.ndarray, cause: str) -> None:
         buildings = np.asarray(buildings, dtype=np.int64)
-        buildings = buildings[~self.non_flammable[buildings]]
+        buildings = fire.ignitable(self.fire_state, buildings[~self.non_flammable[buildings]])
         if len(buildings) == 0:
             return
         self.fire_state = fire.ignite(self.fire_state, buildings, self.fire_params)

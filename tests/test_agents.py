@@ -261,6 +261,28 @@ def test_people_move_at_the_scenario_speeds(agent_m, civilian_m) -> None:
     assert sim.humans.building[walker] in city.refuges
 
 
+def test_a_brigade_refills_at_the_nearer_water_a_hydrant_counting_farther() -> None:
+    """Among hydrants the nearest wins; against a refuge a hydrant counts √(10000 / 8000) times
+    its distance, so a refuge up to 11.8 % farther still wins."""
+    from types import SimpleNamespace
+
+    from rescue_des.agents.world_api import AgentWorldAPI
+    from rescue_des.hazards.fire import FireParams
+
+    xy = np.array([[0.0, 0.0], [100.0, 0.0], [0.0, 95.0], [-111.0, 0.0], [0.0, -113.0]])
+    world = SimpleNamespace(fire_params=FireParams(), city=SimpleNamespace(node_xy=xy))
+
+    def nearest(refuges, hydrants):
+        world.refuge_nodes, world.hydrant_nodes = np.array(refuges, int), np.array(hydrants, int)
+        return AgentWorldAPI.nearest_water(world, 0)
+
+    assert nearest([], [1, 2]) == (2, 8000.0)  # the nearer of two hydrants
+    assert nearest([], [2, 1]) == (2, 8000.0)
+    assert nearest([4], [1]) == (1, 8000.0)  # refuge 113 m, hydrant 100 m (111.8): the hydrant
+    assert nearest([3], [1]) == (3, 10000.0)  # refuge 111 m: the refuge
+    assert nearest([], []) == (None, 0.0)
+
+
 # ---- a fire brigade lowers the fire's energy ----------------------------------------------
 def test_fire_brigade_lowers_fire_energy_against_no_responders() -> None:
     # brigade on node 1, the entrance of building 1, which burns from cycle 1

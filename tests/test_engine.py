@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -90,6 +91,24 @@ def test_script_actions_fire_and_change_the_world(default, tmp_path):
     # `block` without a width fills each road from side to side over its whole length
     np.testing.assert_array_equal(at_block["block"], sim.city.road_width[blocked])
     np.testing.assert_array_equal(at_block["length"], sim.roads.length[blocked])
+
+
+def test_an_ignition_names_only_the_buildings_set_alight(default):
+    """A scripted or random ignition of a burnt-out building sets nothing alight (``fire.ignite``),
+    so the Ignition event leaves it out, and one with nothing left to light is not emitted."""
+    sim = Simulation(default.with_changes(**{"disaster.intensity": 0.0}), cycles=5)
+    events = []
+    sim.bus.subscribe(lambda e: events.append(e) if e.kind == "Ignition" else None)
+    sim.env.run(until=2.5 * sim.dt)
+    spent, fresh = (int(b) for b in np.flatnonzero(~sim.non_flammable & (sim.fire_state.fieryness == 0))[:2])
+    sim.fire_state = dataclasses.replace(
+        sim.fire_state, fuel=np.where(np.arange(sim.city.n_buildings) == spent, 0.0, sim.fire_state.fuel)
+    )
+    events.clear()
+    sim.ignite(np.array([spent, fresh]), "script")
+    sim.ignite(np.array([spent]), "script")
+    assert [e.buildings for e in events] == [(fresh,)]
+    assert sim.fire_state.energy[spent] == 0.0 and sim.fire_state.energy[fresh] > 0
 
 
 def test_radio_blackout_refuses_messages(default):

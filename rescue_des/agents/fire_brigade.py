@@ -16,9 +16,12 @@ against the PRL paper's 92); the generated default city keeps "nearest".
 A brigade stands at a node within ``water_range`` of the building (the building's entrance,
 or the first such node on its route) and pours up to
 ``max_water_per_cycle`` each cycle through the fire model's API; it refills at a refuge or a
-hydrant, whichever is nearer. The figures (pour rate 9000 per cycle, reach 40 m, tank 110000,
-refill 10000 at a refuge, 8000 at a hydrant) are today's RCRS fire-brigade configuration
-(SPEC §4 erratum) and live in :class:`rescue_des.hazards.fire.FireParams`.
+hydrant, whichever is nearer (a hydrant, slower to refill, counting a little farther:
+``nearest_water``). The figures (pour rate 9000 per cycle, reach 40 m, tank 110000, refill
+10000 at a refuge, 8000 at a hydrant) are those of RCRS's ``maps/gml/paris/config/resq-fire.cfg``
+and live in :class:`rescue_des.hazards.fire.FireParams`. RCRS's map configs differ here (its
+``boot/config`` pours 500 from 50 m with a tank of 7500; SPEC §4's erratum quotes maps that pour
+15000 from 150 m with 150000), and the model was calibrated with these (README, calibration notes).
 """
 
 from __future__ import annotations

@@ -71,7 +71,9 @@ class AgentWorldAPI:
         return float(used)
 
     def nearest_water(self, node: int) -> tuple[int | None, float]:
-        """Node of the nearest refuge entrance or hydrant, and its refill rate per cycle."""
+        """Node of the nearest refuge entrance or hydrant, as the crow flies, and its refill rate per
+        cycle. A hydrant that refills slower than a refuge counts √(refuge rate / hydrant rate) times
+        its distance (ours: 1.12 with RCRS's 10000 and 8000, so a refuge a little farther wins)."""
         refuge_rate, hydrant_rate = self.fire_params.refill_refuge, self.fire_params.refill_hydrant
         xy = self.city.node_xy[node]
         best, rate, best_d = None, 0.0, np.inf
@@ -79,9 +81,10 @@ class AgentWorldAPI:
             d = float(np.linalg.norm(self.city.node_xy[n] - xy))
             if d < best_d:
                 best, rate, best_d = int(n), refuge_rate, d
+        hydrant_factor = (refuge_rate / hydrant_rate) ** 0.5
         for n in self.hydrant_nodes:
-            d = float(np.linalg.norm(self.city.node_xy[n] - xy))
-            if d * (refuge_rate / hydrant_rate) ** 0.5 < best_d:
+            d = float(np.linalg.norm(self.city.node_xy[n] - xy)) * hydrant_factor
+            if d < best_d:
                 best, rate, best_d = int(n), hydrant_rate, d
         return best, rate
 

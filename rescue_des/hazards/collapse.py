@@ -235,9 +235,9 @@ RCRS_CLEAR_RATE = 10.0
 GENERATED_CITY_CLEAR_RATE = 20.0
 
 
-def repair_cost(block_width: np.ndarray, road_length: np.ndarray) -> np.ndarray:
-    """Repair cost in m²: block width × road length."""
-    return np.asarray(block_width, dtype=float) * np.asarray(road_length, dtype=float)
+def repair_cost(block_width: np.ndarray, blocked_length: np.ndarray) -> np.ndarray:
+    """Repair cost in m²: block width × the length of road the debris covers (SPEC §3)."""
+    return np.asarray(block_width, dtype=float) * np.asarray(blocked_length, dtype=float)
 
 
 def passable(

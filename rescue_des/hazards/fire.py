@@ -96,6 +96,7 @@ class FireParams:
     water_efficiency_not_burning: float = 0.2  # factor on that when it is not burning
     band_heavy: float = 0.66  # fuel/fuel₀ at or above: fieryness 1 / 5
     band_half: float = 0.33  # at or above (and below band_heavy): 2 / 6; below: 3 / 7
+    # the brigade's figures: RCRS maps/gml/paris/config/resq-fire.cfg (agents/fire_brigade.py)
     max_water_per_cycle: float = 9000.0  # a brigade pours at most this per cycle
     water_range: float = 40.0  # m; from at most this far
     tank_capacity: float = 110000.0  # water a brigade carries
@@ -300,14 +301,20 @@ def _update(state: FireState, params: FireParams, **changes) -> FireState:
     return replace(new, fieryness=fieryness)
 
 
+def ignitable(state: FireState, idx) -> np.ndarray:
+    """The buildings of ``idx`` that a fire can take: burnable, with fuel left (so that what is
+    announced as an ignition is what ``ignite`` sets alight)."""
+    idx = np.atleast_1d(np.asarray(idx, dtype=np.int64))
+    return idx[state.burnable[idx] & (state.fuel[idx] > 0)]
+
+
 def ignite(state: FireState, idx, params: FireParams | None = None) -> FireState:
     """Set the buildings ``idx`` alight: energy = max(energy, capacity × 47 × 1.5).
 
     Burnt-out and non-flammable buildings are left as they are.
     """
     params = params or FireParams()
-    idx = np.atleast_1d(np.asarray(idx, dtype=np.int64))
-    ok = idx[state.burnable[idx] & (state.fuel[idx] > 0)]
+    ok = ignitable(state, idx)
     energy = state.energy.copy()
     start = state.capacity[ok] * params.ignition_point * params.ignite_factor
     energy[ok] = np.maximum(energy[ok], start)

@@ -63,7 +63,7 @@ class DamageState:
 
     @property
     def total(self) -> np.ndarray:
-        """Σ d, the HP lost next cycle before growth."""
+        """Σ d, the damage rates now (``step_damage`` grows them first, then takes the HP)."""
         return self.collapse + self.bury + self.fire
 
 
