@@ -391,3 +391,149 @@ def test_fire_brigade_target_rule(target: str, expected: int) -> None:
     fb.belief = Belief(1, 3)
     fb.belief.learn_fires(np.array([0, 1, 2]), np.array([3, 1, 0], np.int8), 0.0)  # inferno, heating, unburnt
     assert fb.choose_fire() == expected
+
+
+# ---- what a belief lets go: helped victims, the dead, agents no longer locked ---------------
+def test_a_helped_victim_is_not_brought_back_by_older_news() -> None:
+    from rescue_des.agents.belief import Belief
+
+    b = Belief(5, 3)
+    assert b.learn_buried(7, 2, 30.0, t=100.0)
+    assert b.learn_buried(7, 2, 0.0, t=200.0)  # dug out unhurt, or loaded: needs no ambulance now
+    assert 7 not in b.buried
+    assert not b.learn_buried(7, 2, 30.0, t=150.0) and 7 not in b.buried  # a report from before
+    assert not b.learn_buried(7, 2, 30.0, t=200.0) and 7 not in b.buried  # the same instant: helped wins
+    assert b.learn_buried(7, 2, 20.0, t=250.0) and b.buried[7] == (2, 20.0, 250.0)  # newer news
+
+
+def test_the_dead_and_the_unlocked_leave_the_locked_and_the_requests() -> None:
+    from rescue_des.agents.belief import Belief
+
+    b = Belief(5, 3)
+    for agent, road in ((7, 3), (8, 3), (9, 4)):
+        b.locked[agent] = (road, 0, 10.0)
+        b.add_request(road, agent)
+    b.learn_dead(7)
+    assert 7 not in b.locked and b.requests[3] == {8} and 7 in b.dead
+    b.unlock(8)
+    assert 8 not in b.locked and 3 not in b.requests
+    b.unlock(8)  # twice: nothing left to drop
+    b.drop_requests([4])  # road 4 seen open: its request and the agent locked behind it go
+    assert b.locked == {} and b.requests == {}
+
+
+def test_no_dead_agent_counts_as_locked_on_a_path() -> None:
+    from rescue_des.agents.belief import Belief
+
+    prepared = tiny(ambulance_teams=[0])
+    sim = Simulation(calm(), seed=1, cycles=2, prepared=prepared, police="none")
+    team = sim.agents[0].h
+    b = Belief(prepared.city.n_roads, prepared.city.n_buildings)
+    b.locked[team] = (0, int(sim.humans.kind[team]), 10.0)  # the team, locked behind road 0
+    assert sim.path_counts(b).sum() == 1.0
+    b.dead.add(team)  # an old "locked" heard after its death
+    assert sim.path_counts(b).sum() == 0.0
+
+
+def test_a_loaded_victim_is_forgotten_by_every_team() -> None:
+    """Two teams dig out one civilian; the one that loads it says so, and the other, finding the
+    person gone, forgets them at once, not only when the unloaded civilian is seen in the refuge
+    (a team kept a victim another had loaded, and old reports brought the victim back, so teams
+    went to empty buildings and idled there)."""
+    prepared = tiny(civilians=[0], ambulance_teams=[0, 1])
+    rec = Recorder(AgentAction)
+    sim = Simulation(calm(), seed=1, cycles=40, prepared=prepared, police="none", sinks=[rec])
+    victim = 0
+    sim.env.run(until=1.5 * sim.dt)
+    sim.humans.buried[victim] = 12.0
+    sim.damage.collapse[victim] = 10.0
+    teams = [a for a in sim.agents if a.h in (1, 2)]
+    while not any(a.action == "load" for t in teams for a in rec.actions(t.h)):
+        sim.env.run(until=sim.env.now + sim.dt)
+    (load,) = [a for t in teams for a in rec.actions(t.h) if a.action == "load"]
+    sim.env.run(until=load.time + 2 * sim.dt)  # the load's report has arrived; the unload is far off
+    assert all(victim not in t.belief.buried for t in teams)
+    assert not any(a.action == "unload" for t in teams for a in rec.actions(t.h))
+    diggers = {a.agent for t in teams for a in rec.actions(t.h) if a.action == "rescue"}
+    assert diggers == {1, 2}  # both teams dug: the other one had the victim in its belief
+    sim.run()
+    after = [a for t in teams for a in rec.actions(t.h) if a.time > load.time and a.target == victim]
+    assert [a.action for a in after] == ["unload"]
+
+
+def test_a_digging_team_says_again_that_it_is_rescuing() -> None:
+    """Other teams count a team as busy for ten cycles after they last heard it say so; a team
+    digging for longer says it again every ``RESCUING_EVERY`` cycles (it said it once, when it
+    chose, so after ten cycles more teams came than the person needed)."""
+    from rescue_des.agents.ambulance import RESCUING_EVERY, AmbulanceTeam
+
+    prepared = tiny(civilians=[0], ambulance_teams=[0])
+    rec = Recorder(AgentAction)
+    sim = Simulation(calm(), seed=1, cycles=40, prepared=prepared, police="none", sinks=[rec])
+    said: list[int] = []
+    original = AmbulanceTeam.tell
+
+    def tell(self, item):
+        if item.topic == "rescuing":
+            said.append(self.sim.cycle)
+        original(self, item)
+
+    sim.env.run(until=1.5 * sim.dt)
+    sim.humans.buried[0] = 25.0
+    AmbulanceTeam.tell = tell
+    try:
+        sim.run()
+    finally:
+        AmbulanceTeam.tell = original
+    digs = [e.cycle for e in rec.events if e.action == "rescue"]
+    assert len(digs) == 25
+    assert said[0] <= digs[0] and max(b - a for a, b in itertools.pairwise(said)) <= RESCUING_EVERY
+    assert said[-1] > digs[-1] - RESCUING_EVERY
+
+
+def test_a_locked_civilian_says_unlocked_when_it_walks_again() -> None:
+    """A civilian shut in by debris shouts "locked"; once the road is open and it walks on it
+    says "unlocked" (it never did, so the police went on counting it where it had been)."""
+    prepared = tiny(civilians=[0], blocked=(0, 1))  # both roads out of node 0
+    sim = Simulation(calm(), seed=1, cycles=50, prepared=prepared, police="none")
+    said: list[tuple[int, str]] = []
+    voice = sim.comms.voice
+
+    def spy(sender, items, topic="report"):
+        said.extend((sim.cycle, it.topic) for it in items)
+        return voice(sender, items, topic)
+
+    sim.comms.voice = spy
+    sim.env.run(until=10.5 * sim.dt)
+    assert any(t == "locked" for _, t in said) and not any(t == "unlocked" for _, t in said)
+    sim.roads.clear(0, 1e9)
+    sim.roads_changed()
+    sim.run()
+    topics = [t for _, t in said]
+    assert "unlocked" in topics and topics.index("unlocked") > topics.index("locked")
+    assert sim.humans.building[0] in prepared.city.refuges
+
+
+def test_what_the_radio_share_leaves_over_goes_at_the_next_flush() -> None:
+    """An agent sends its share of the radio budget a cycle; the items past it wait for its next
+    flush, in their order (they were dropped: on vc2006 reports of buried people among them)."""
+    from rescue_des.comms import Item
+
+    prepared = tiny(fire_brigades=[0, 1])  # two, so that a share of 160 B fits with its header
+    sim = Simulation(calm(**{"comms.radio.budget_bytes": 160}), seed=1, cycles=6, prepared=prepared, police="none")
+    sent: list[list[int]] = []
+    radio = sim.comms.radio
+
+    def spy(sender, items, topic="report"):
+        sent.append([it.subject for it in items])
+        return radio(sender, items, topic)
+
+    sim.comms.radio = spy
+    sim.env.run(until=3.5 * sim.dt)
+    agent = sim.agents[0]
+    share = max(1, (sim.comms.budget // 8) // sim.n_agents)
+    agent.outbox = [Item("buried", 100 + k, 5.0, 0, seen=sim.now) for k in range(2 * share + 3)]
+    sent.clear()
+    agent.flush(force=True)
+    assert sent == [list(range(100, 100 + share))]
+    assert [it.subject for it in agent.outbox] == list(range(100 + share, 100 + 2 * share + 3))

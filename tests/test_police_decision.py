@@ -203,3 +203,33 @@ def test_one_choice_bench_forces_one_decision_and_nothing_else(tmp_path):
     )  # fmt: skip
     assert out.returncode == 0, out.stderr
     assert "| 1 |" in out.stdout and "all: 3 forced runs" in out.stdout
+
+
+def test_a_path_the_police_opened_itself_is_its_cleared_path_when_news_says_it_is_open() -> None:
+    """News that the target is open from end to end (``worthless``) ends the police's walk; when
+    it opened some of the path itself, the path is its cleared path, with its reward (it got
+    none when a message happened to arrive before it had walked to the path's end)."""
+    from rescue_des import events as ev
+    from rescue_des.agents import police as police_module
+    from rescue_des.scenario import load_scenario
+
+    sim = Simulation(load_scenario(None), seed=1, cycles=200, responders="all")
+    cleared_by: list[tuple[int, int]] = []
+    sim.bus.subscribe(lambda e: cleared_by.append((e.agent, e.road)) if isinstance(e, ev.RoadCleared) else None)
+    seen = {"own, news ended it": 0, "own, uncredited": 0}
+    original = police_module.PoliceForce.work_on
+
+    def work_on(self, path):
+        roads = set(sim.prepared.paths.members(path).tolist())
+        k, credited = len(cleared_by), self.cleared_paths
+        yield from original(self, path)
+        mine = {r for a, r in cleared_by[k:] if a == self.h and r in roads}
+        if mine and self.worthless and sim.roads.cost[list(roads)].max() <= 0:
+            seen["own, news ended it" if self.cleared_paths > credited else "own, uncredited"] += 1
+
+    police_module.PoliceForce.work_on = work_on
+    try:
+        sim.run()
+    finally:
+        police_module.PoliceForce.work_on = original
+    assert seen["own, news ended it"] > 0 and seen["own, uncredited"] == 0

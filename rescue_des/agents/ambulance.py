@@ -1,9 +1,13 @@
 """Ambulance teams: find buried or hurt people (belief), unbury, load, carry to a refuge, unload.
 
 Choice: the nearest known buried living person, preferring those nobody else is rescuing;
-a person buried deeper than ``TEAM_UP_BURIEDNESS`` welcomes a second and third team. Each
-team lowers buriedness by 1 per cycle (SPEC §5). The team loads the person in the turn it
-frees them (else the freed civilian walks off first); loading and unloading take a cycle each.
+a person buried deeper than ``TEAM_UP_BURIEDNESS`` welcomes a second and third team. A team
+says it is rescuing when it chooses and again every ``RESCUING_EVERY`` cycles while it digs
+(others count a team as busy for ten cycles after they last heard it). Each team lowers
+buriedness by 1 per cycle (SPEC §5). The team loads the person in the turn it frees them (else
+the freed civilian walks off first) and says so, as a "buried" report of 0 (the person needs no
+ambulance), so that other teams stop coming; a team that finds its victim gone (loaded by
+another, walked off, dead) forgets them. Loading and unloading take a cycle each.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from rescue_des.world import AMBULANCE_TEAM, CIVILIAN
 TEAM_UP_BURIEDNESS = 30.0
 MAX_TEAM = 3
 BUSY_PENALTY_M = 400.0
+RESCUING_EVERY = 5  # cycles between a digging team's "rescuing" reports (half the 10 others count)
 
 
 class AmbulanceTeam(Agent):
@@ -67,23 +72,29 @@ class AmbulanceTeam(Agent):
 
     def rescue(self, victim: int, building: int) -> Generator:
         sim = self.sim
+        announced = sim.cycle
         while self.alive and sim.alive[victim] and sim.humans.buried[victim] > 0:
             sim.unbury(victim, 1.0)
             self.act("rescue", victim, f"buriedness={sim.humans.buried[victim]:.0f}")
             if sim.humans.buried[victim] <= 0:
                 break  # load at once: a freed civilian would get up and walk off in this very cycle
             yield self.next_cycle()
+            if sim.cycle - announced >= RESCUING_EVERY:
+                announced = sim.cycle
+                self.tell(Item("rescuing", victim, 0.0, self.h, seen=sim.now))
             self.perceive()
             self.flush()
-        if not (self.alive and sim.alive[victim]):
+        if not self.alive:
             return
-        if sim.humans.building[victim] != building or victim in sim.carried_by_any():
-            return  # another team took the person
-        self.belief.buried.pop(victim, None)
+        if not sim.alive[victim] or sim.humans.building[victim] != building or victim in sim.carried_by_any():
+            self.belief.forget_victim(victim, sim.now)  # dead, or another team took the person
+            return
+        self.belief.forget_victim(victim, sim.now)
         if sim.humans.kind[victim] != CIVILIAN:
             return  # a freed agent goes back to work by itself (RCRS loads civilians only)
         sim.load(self.h, victim)
         self.act("load", victim)
+        self.tell(Item("buried", victim, 0.0, building, seen=sim.now))  # no team need come now
         yield self.next_cycle()
         refuge_node = sim.nearest_refuge_node(self.node)
         if refuge_node is not None and refuge_node != self.node:

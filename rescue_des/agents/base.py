@@ -114,8 +114,7 @@ class Agent:
             for person in sim.humans_in(buildings):
                 if not sim.alive[person]:
                     if person not in b.dead:
-                        b.dead.add(person)
-                        b.buried.pop(person, None)
+                        b.learn_dead(int(person))
                         self.outbox.append(Item("dead", int(person), 0.0, seen=t))
                     continue
                 buried = float(sim.humans.buried[person])
@@ -152,17 +151,13 @@ class Agent:
         cleared = packet.cleared()
         if cleared:
             b.drop_requests(cleared)
-            for agent, (road, _, _) in list(b.locked.items()):
-                if road in cleared:
-                    del b.locked[agent]
         for it in packet.others():
             topic = it.topic
             if topic in ("buried", "injured"):
                 if it.subject not in b.dead:
                     b.learn_buried(it.subject, it.extra, it.value, it.seen, hurt=topic == "injured")
             elif topic == "dead":
-                b.dead.add(it.subject)
-                b.buried.pop(it.subject, None)
+                b.learn_dead(it.subject)
             elif topic == "rescuing":
                 b.rescuing[int(it.extra)] = (it.subject, it.seen)
             elif topic in ("clear_request", "locked"):
@@ -170,7 +165,7 @@ class Agent:
                 b.add_request(it.subject, int(it.extra))
                 b.learn_road(it.subject, False, it.seen)
             elif topic == "unlocked":
-                b.locked.pop(int(it.extra), None)
+                b.unlock(int(it.extra))
         self.on_heard(packet)
 
     def on_heard(self, items: Packet) -> None:
@@ -180,7 +175,8 @@ class Agent:
         self.outbox.append(item)
 
     def flush(self, force: bool = False) -> None:
-        """Send what is new, once per cycle: radio when it is up, voice otherwise."""
+        """Send what is new, once per cycle: radio when it is up (an agent's share of the radio
+        budget a cycle; what is left over goes at its next flush), voice otherwise."""
         cycle = self.sim.cycle
         if not self.outbox or (cycle == self._last_flush and not force):
             return
@@ -192,6 +188,8 @@ class Agent:
             sent = comms.radio(self.h, items[:budget_items])
             if not sent:
                 comms.voice(self.h, items)
+            elif len(items) > budget_items:  # its share of the budget is spent: the rest waits a cycle
+                self.outbox = items[budget_items:]
         else:
             comms.voice(self.h, items, topic="help" if not self.uses_radio else "report")
 

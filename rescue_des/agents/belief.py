@@ -88,6 +88,9 @@ class Belief:
     requests: dict[int, set[int]] = field(default_factory=dict)  # road → requesting humans
     rescuing: dict[int, tuple[int, float]] = field(default_factory=dict)  # ambulance → (human, t)
     dead: set[int] = field(default_factory=set)
+    # human → when the belief last learned that the person needs no ambulance (dug out unhurt,
+    # loaded by a team): a report older than that does not bring the person back
+    helped: dict[int, float] = field(default_factory=dict)
     version: int = 0
     last_opening: int = 0  # the version at which a road last stopped being known blocked
     _blocked_version: int = field(default=-1, init=False, repr=False)
@@ -198,13 +201,41 @@ class Belief:
         if old is not None and old[2] > t:
             return False
         if buriedness <= 0 and not hurt:
-            return self.buried.pop(human, None) is not None
+            return self.forget_victim(human, t)
+        if self.helped.get(human, -np.inf) >= t:  # news from before the person was helped
+            return False
         self.buried[human] = (building, buriedness, t)
         return old is None or old[1] != buriedness
+
+    def forget_victim(self, human: int, t: float) -> bool:
+        """The person needs no ambulance since ``t``; returns whether the belief had them."""
+        self.helped[human] = max(t, self.helped.get(human, -np.inf))
+        return self.buried.pop(human, None) is not None
+
+    def learn_dead(self, human: int) -> None:
+        """A death: no more a victim, nor locked (a locked agent's request goes with it)."""
+        self.dead.add(human)
+        self.buried.pop(human, None)
+        self.unlock(human)
+
+    def unlock(self, agent: int) -> None:
+        """The agent is no longer locked: its entry and its request go."""
+        entry = self.locked.pop(agent, None)
+        if entry is not None:
+            who = self.requests.get(entry[0])
+            if who is not None:
+                who.discard(agent)
+                if not who:
+                    del self.requests[entry[0]]
 
     def add_request(self, road: int, requester: int) -> None:
         self.requests.setdefault(road, set()).add(requester)
 
     def drop_requests(self, roads) -> None:
+        """The roads are open: their requests go, and so do the agents locked behind them."""
         for r in roads:
             self.requests.pop(int(r), None)
+        if self.locked:
+            opened = {int(r) for r in roads}
+            for agent in [a for a, (road, _, _) in self.locked.items() if road in opened]:
+                del self.locked[agent]

@@ -1,7 +1,8 @@
 """Civilians: those free to move walk toward the nearest refuge; buried or hurt ones wait and call for help.
 
 A civilian sees like an agent but has no radio: it shouts (voice) when it is buried, hurt or
-locked, which is how agents within earshot learn of it. It routes on what it saw itself.
+locked (and once more when it walks again: "unlocked"), which is how agents within earshot
+learn of it. It routes on what it saw itself and what it heard said around it.
 A hurt civilian (any damage rate above 0) does not walk, as in *RCRS* (traffic3 moves no
 civilian with damage > 0, and the sample civilian only walks when unhurt): it waits in its
 building for an ambulance to carry it to a refuge.
@@ -65,6 +66,7 @@ class Civilian(Agent):
         if result == "locked":
             road = self.first_blocked_on_ideal_route(goal)
             if road is not None:
+                self.locked_road = road  # ``travel`` says "unlocked" when it walks on
                 self.outbox = [Item("locked", road, float(self.kind), h, seen=sim.now)]
                 self.flush()
             yield self.next_cycle()

@@ -5,7 +5,8 @@ none is known, the paths whose state is unknown (it goes to look). Free police c
 the whole map and put requested paths first. A police clears whatever blocks its own way
 (it is never locked), clears every blocked road of its target at the scenario's rate from
 the road's end, and chooses again after each path, or earlier when news makes the target
-worthless (someone else opened it). Every choice is a ``Decision`` event.
+worthless (known open from end to end; the path counts as its own cleared path, with its
+reward, when it opened some of it itself). Every choice is a ``Decision`` event.
 
 The choice among the candidates is the scenario's policy (greedy or ε-greedy on V) unless a
 ``chooser`` is set on the police: an external policy (``rescue_des.rl``'s environments) that
@@ -205,21 +206,27 @@ class PoliceForce(Agent):
         requesters = set()
         for r in roads:
             requesters |= self.belief.requests.get(r, set())
+        opened = 0  # roads of the path this police opened itself
         for r in roads:
-            if not self.alive or self.worthless:
-                break
+            if not self.alive:
+                return
+            if self.worthless:  # news: the path is open. Its own work counts; others' does not
+                if opened:
+                    break
+                return
             # from where it stands it clears every road of the path within clearing distance
             for near in self.within_reach(roads):
                 if sim.roads.cost[near] > 0:
                     yield from self.clear_road(near)
+                    opened += int(sim.roads.cost[near] <= 0)
             if sim.roads.cost[r] > 0:
                 yield from self.clear_road(r)
+                opened += int(sim.roads.cost[r] <= 0)
             yield from self.walk_road(r)
             self.perceive()
             self.flush()
-        else:
-            self.cleared_paths += 1
-            sim.note_path_cleared(self, path, requesters)
+        self.cleared_paths += 1
+        sim.note_path_cleared(self, path, requesters)
 
     def within_reach(self, roads: list[int]) -> list[int]:
         """The roads (of ``roads``) whose nearest point is within ``police.clear_distance`` of the

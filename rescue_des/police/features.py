@@ -84,8 +84,8 @@ def path_counts(
 ) -> np.ndarray:
     """(P, 8) raw counts for the count features (columns 3–7); distance columns left at 0."""
     counts = np.zeros((n_paths, N_FEATURES))
-    for _agent, (road, kind, _t) in belief.locked.items():
-        if 0 <= road < len(road_path) and kind in KIND_FEATURE:
+    for agent, (road, kind, _t) in belief.locked.items():
+        if 0 <= road < len(road_path) and kind in KIND_FEATURE and agent not in belief.dead:
             counts[road_path[road], KIND_FEATURE[kind]] += 1
     for human, (building, _b, _t) in belief.buried.items():
         if human in belief.dead or building < 0:
