@@ -87,14 +87,17 @@ def place_in_landscape(
     jobs: int,
     scheduler,
     cycles: int | None,
+    resume: bool,
 ) -> tuple[list[str], dict]:
     """Each learner's final α as a fixed row (every police its own α) on the landscape's seeds,
-    beside the reference rows: where the learning ended, measured like any fixed α."""
+    beside the reference rows: where the learning ended, measured like any fixed α. With
+    ``resume`` (a ``reproduce --resume``) the runs already in the folder are kept; otherwise they
+    are made anew, as the chains were (runs of an older model were kept under ``--force``)."""
     from rescue_des.landscape import landscape_seeds, percent, row_cells, run_landscape, store_row
 
     rows = [replace(store_row(path), name=f"{label} final α") for label, path in stores.items()]
     summary = run_landscape(
-        scen, rows, landscape_seeds(scen, seeds), out, jobs=jobs, scheduler=scheduler, cycles=cycles, resume=True
+        scen, rows, landscape_seeds(scen, seeds), out, jobs=jobs, scheduler=scheduler, cycles=cycles, resume=resume
     )
     lines = [
         f"Where each learner's final α sits, as a fixed α on {seeds} landscape seeds (`{out}/landscape.md`; "
@@ -169,7 +172,7 @@ def reproduce_belbic(
     placement = {}
     if landscape_seeds:
         more, placement = place_in_landscape(
-            scen, {"belbic": final_store(spec)}, out / "landscape", landscape_seeds, jobs, scheduler, cycles
+            scen, {"belbic": final_store(spec)}, out / "landscape", landscape_seeds, jobs, scheduler, cycles, resume
         )
         lines += more
     table = "\n".join(lines) + "\n"
@@ -319,7 +322,7 @@ def reproduce_prl(
                 if spec.scenario.name == scen.name and spec.method in ("prl", "belbic")
             }
             more, data.setdefault("landscape", {})[scen.name] = place_in_landscape(
-                scen, stores, out / f"landscape_{scen.name}", landscape_seeds, jobs, scheduler, cycles
+                scen, stores, out / f"landscape_{scen.name}", landscape_seeds, jobs, scheduler, cycles, resume
             )
             lines += more
         data["scenarios"][scen.name] = entry

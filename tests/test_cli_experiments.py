@@ -74,6 +74,24 @@ def test_reproduce_belbic_small(cli, tmp_path):
     assert len(data["rows"]) == len(data["uniform_rows"]) == 2
 
 
+def test_reproduce_force_makes_the_placement_anew_and_resume_keeps_it(cli, tmp_path):
+    """``--force`` replaces the chains and so the runs that place their α; ``--resume`` keeps
+    them (the placement always resumed, so a forced reproduce after a model change mixed the new
+    chains with reference runs of the old model)."""
+    args = ["reproduce", "belbic", "--runs", "2", "--cycles", "10", "--jobs", "1", "--record", "none"]
+    args += ["--landscape-seeds", "2", "--out", str(tmp_path / "b")]
+    assert cli(*args).code == 0
+    log = tmp_path / "b" / "landscape" / "runs.jsonl"
+    runs = [json.loads(line) for line in log.read_text().splitlines()]
+    marked = [{**r, "score": 999.0} if r["row"] == "uniform" else r for r in runs]
+    log.write_text("".join(json.dumps(r) + "\n" for r in marked))
+    assert cli(*args, "--resume").code == 0
+    assert "| uniform | 1.00 1.00 1.00 1.00 1.00 1.00 1.00 1.00 | 999.00 |" in (tmp_path / "b" / "table.md").read_text()
+    assert cli(*args, "--force").code == 0
+    table = (tmp_path / "b" / "table.md").read_text()
+    assert "999.00" not in table and "| uniform | 1.00" in table
+
+
 def test_reproduce_takes_a_map_folder_as_run_does(cli, tmp_path):
     """``--scenario`` takes what ``run`` takes: a map folder runs the default scenario on it (it
     passed the check before ``--out`` was made, and then failed as "not a file")."""
