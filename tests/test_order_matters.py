@@ -1,12 +1,12 @@
 """The police's order matters on the papers' own map (a sentinel, not the statistics).
 
 On the RoboCup 2006 Virtual City with the papers' full population (``scenarios/vc2006.toml``:
-least-fiery brigades, RCRS's clear rate) the landscape over ten seeds puts random order 7 points
-below α = 1 (p = 0.003) and the police standing still 33 below: civilians and ambulances wait
-behind the roads a random police leaves for later, and a fire the police never open the way to
-escapes. Three seeds of that landscape check both channels stay open; if the world stopped
-caring which road is cleared first, the first test would fail, and if fires no longer needed
-the police, the second would.
+least-fiery brigades, RCRS's clear rate) the landscape over ten seeds puts random order 3.7 points
+below α = 1 (p = 0.087; 16.5 and 7.1 below on its 7th and 10th seeds) and the police standing
+still 38 below: civilians and ambulances wait behind the roads a random police leaves for
+later, and a fire the police never open the way to escapes. Three seeds of that landscape check
+both channels stay open; if the world stopped caring which road is cleared first, the first
+test would fail, and if fires no longer needed the police, the second would.
 """
 
 from __future__ import annotations
@@ -17,8 +17,8 @@ import pytest
 from rescue_des.landscape import Cell, landscape_seeds, reference_rows, run_cell
 from tests.conftest import REPO, SHARED_MAPS
 
-ORDER_SEEDS = (2, 9)  # the 3rd and 10th seed of `rescue-des landscape scenarios/vc2006.toml`
-FIRE_SEED = 6  # the 7th: the fire escapes when the police stand still
+ORDER_SEEDS = (6, 9)  # the 7th and 10th seed of `rescue-des landscape scenarios/vc2006.toml`
+FIRE_SEED = 0  # the 1st: the fire escapes when the police stand still
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,10 @@ two 7.5, three 8.75 — monotone, bounded, and independent of the other candidat
 means the same thing in every decision (the PRL paper asks that every Pₖ be normalised alike).
 
 A locked agent counts on the path of the road it reported blocking it; a buried person on
-every path that touches its building's entrance node.
+every path that touches its building's entrance node. Agents start on the road graph's nodes
+(one that a map starts inside a building starts at its entrance), outside the buildings whose
+collapse buries people, and police are never locked (they clear their way): so the police
+feature, buried or locked police, is 0 on every path. It stays, as both papers list it.
 """
 
 from __future__ import annotations
