@@ -86,10 +86,9 @@ class AmbulanceTeam(Agent):
             self.flush()
         if not self.alive:
             return
+        self.belief.forget_victim(victim, sim.now)  # freed by this team, dead, or taken by another
         if not sim.alive[victim] or sim.humans.building[victim] != building or victim in sim.carried_by_any():
-            self.belief.forget_victim(victim, sim.now)  # dead, or another team took the person
             return
-        self.belief.forget_victim(victim, sim.now)
         if sim.humans.kind[victim] != CIVILIAN:
             return  # a freed agent goes back to work by itself (RCRS loads civilians only)
         sim.load(self.h, victim)
