@@ -40,6 +40,7 @@ class Packet(list):
     _cleared: frozenset[int] | None = None
     _others: list[Item] | None = None
     _reports: int | None = None
+    _named_blocked: list[tuple[int, float]] | None = None
 
     def road_states(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(roads, passable, seen) of the blockade and cleared items."""
@@ -75,6 +76,13 @@ class Packet(list):
         if self._others is None:
             self._others = [it for it in self if it.topic not in ("blockade", "cleared", "fire")]
         return self._others
+
+    def roads_named_blocked(self) -> list[tuple[int, float]]:
+        """(road, seen) of the clear requests and locked reports: the roads their senders stand
+        blocked behind (what a civilian, who only routes, takes from them)."""
+        if self._named_blocked is None:
+            self._named_blocked = [(it.subject, it.seen) for it in self if it.topic in ("clear_request", "locked")]
+        return self._named_blocked
 
     def blockade_reports(self) -> int:
         """How many items report a blockade (a police counts them: BELBIC's Cr)."""

@@ -13,7 +13,8 @@ from __future__ import annotations
 from collections.abc import Generator
 
 from rescue_des.agents.base import Agent
-from rescue_des.comms import Item
+from rescue_des.agents.waiting import CARRIED, WAITING
+from rescue_des.comms import Item, Packet
 from rescue_des.world import CIVILIAN
 
 SHOUT_EVERY = 3  # cycles between two calls for help of a buried civilian
@@ -27,6 +28,14 @@ class Civilian(Agent):
     def perceive(self, force: bool = False) -> None:
         """Civilians report nothing; they learn a blockade when they reach it (``travel``)."""
 
+    def hear_rest(self, packet: Packet) -> None:
+        """Of what is heard beyond road states and fires, a civilian keeps only the roads that
+        locked agents say they are stuck behind: it routes on its belief, and never rescues,
+        clears or counts who is locked (the victims and requests others keep are no use to it)."""
+        b = self.belief
+        for road, seen in packet.roads_named_blocked():
+            b.learn_road(road, False, seen)
+
     def rest(self) -> Generator:
         """Safe in a refuge, a civilian has nothing left to do: instead of waking every cycle to
         find that out, it sleeps until an ambulance loads it (which never happens in practice)
@@ -38,19 +47,21 @@ class Civilian(Agent):
     def live(self) -> Generator:
         sim = self.sim
         h = self.h
-        if sim.humans.carried_by[h] >= 0:
-            yield self.next_cycle()
+        if sim.humans.carried_by[h] >= 0:  # nothing to do until it is set down
+            yield sim.waiting.sleep(h, CARRIED)
             return
         if sim.in_refuge(h):
             yield from self.rest()
             return
         buried, hurt = sim.humans.buried[h] > 0, sim.waits_for_ambulance(h)
         if buried or hurt:  # trapped, or too hurt to walk: call for help and wait
-            if sim.cycle % SHOUT_EVERY == self.index % SHOUT_EVERY:
+            cycle, phase = sim.cycle, self.index % SHOUT_EVERY
+            if cycle % SHOUT_EVERY == phase:
                 topic = "buried" if buried else "injured"
                 self.outbox = [Item(topic, h, float(sim.humans.buried[h]), int(sim.humans.building[h]), seen=sim.now)]
                 self.flush()
-            yield self.next_cycle()
+            next_shout = cycle + 1 + (phase - cycle - 1) % SHOUT_EVERY
+            yield sim.waiting.sleep(h, WAITING, next_shout)  # or sooner, when it is freed, healed, loaded or dies
             return
         if sim.humans.building[h] >= 0:
             sim.leave_building(h)

@@ -14,6 +14,7 @@ from rescue_des.agents.civilian import Civilian
 from rescue_des.agents.fire_brigade import FireBrigade
 from rescue_des.agents.perception import build_sight
 from rescue_des.agents.police import PoliceForce
+from rescue_des.agents.waiting import WaitingCivilians
 from rescue_des.city.routing import RouteTrees
 from rescue_des.police import features as feat
 from rescue_des.police.learners import make_learner
@@ -61,8 +62,10 @@ def start_agents(sim) -> None:
     sim.by_human = {a.h: a for a in agents + civilians}
     sim.police = [a for a in agents if isinstance(a, PoliceForce)]
     sim.n_agents = len(agents)
+    sim.waiting = WaitingCivilians(sim)
     for a in agents + civilians:
         sim.env.process(a.run())
+    sim.env.process(sim.waiting.run())
 
 
 def path_counts(sim, belief) -> np.ndarray:

@@ -1,0 +1,70 @@
+"""Civilians who can only wait (buried, hurt, carried) sleep between the turns that matter.
+
+A buried or hurt civilian does something one cycle in ``SHOUT_EVERY`` (it calls for help), and
+a carried one nothing at all until it is set down; waking each of them every cycle to find
+that out was most of a big city's run. Instead each sleeps on an event of its own, and one
+process, once a cycle at the instant the agents' turns begin, finds in numpy the sleepers
+whose turn has come or whose state changed (dug out, healed, loaded, set down, dead) and
+wakes those, in index order. A woken civilian then does what it always did: what it does
+depends only on the state it wakes to, which is the same state it would have seen waking
+every cycle (a change shows at the next cycle's turn either way).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+ASLEEP_FOREVER = np.iinfo(np.int64).max
+CARRIED, WAITING = 1, 2  # the states a civilian sleeps in (0: neither, it has to act)
+
+
+class WaitingCivilians:
+    def __init__(self, sim) -> None:
+        self.sim = sim
+        n = sim.humans.n
+        self.wake_cycle = np.full(n, ASLEEP_FOREVER, np.int64)
+        self.slept_in = np.zeros(n, np.int8)  # per human: the state it fell asleep in, 0 awake
+        self._events: dict[int, object] = {}
+
+    def state(self) -> np.ndarray:
+        """Per human: CARRIED, WAITING (``Civilian.live``'s test: buried, or hurt in a building
+        that is not a refuge), or 0."""
+        sim, h, d = self.sim, self.sim.humans, self.sim.damage
+        carried = h.carried_by >= 0
+        inside = h.building >= 0
+        in_refuge = np.zeros(h.n, bool)
+        in_refuge[inside] = sim.refuge_mask[h.building[inside]]
+        hurt = (d.collapse > 0) | (d.bury > 0) | (d.fire > 0)
+        waiting = ~carried & ~in_refuge & ((h.buried > 0) | (inside & hurt))
+        out = np.zeros(h.n, np.int8)
+        out[waiting] = WAITING
+        out[carried] = CARRIED
+        out[~sim.alive] = 0
+        return out
+
+    def sleep(self, human: int, state: int, until_cycle: int = ASLEEP_FOREVER):
+        """An event that fires at the first cycle's turn from ``until_cycle`` on, or earlier when
+        the human's state is no longer ``state``."""
+        event = self.sim.env.event()
+        self._events[human] = event
+        self.slept_in[human] = state
+        self.wake_cycle[human] = until_cycle
+        return event
+
+    def wake_due(self) -> None:
+        if not self._events:
+            return
+        asleep = self.slept_in > 0
+        due = asleep & ((self.wake_cycle <= self.sim.cycle) | (self.state() != self.slept_in))
+        for h in np.flatnonzero(due).tolist():
+            self.slept_in[h] = 0
+            self.wake_cycle[h] = ASLEEP_FOREVER
+            self._events.pop(h).succeed()
+
+    def run(self):
+        """The process: at every cycle's turn of the agents (one second after its physics)."""
+        sim = self.sim
+        yield sim.env.timeout(sim.agents_start_time())
+        while True:
+            self.wake_due()
+            yield sim.env.timeout(sim.until_next_cycle())
