@@ -96,8 +96,11 @@ def message_size(items: Sequence[Item]) -> int:
 
 
 def _near_plain(xy: np.ndarray, sender: int, range_m: float) -> list[int]:
-    """Who is within ``range_m`` of the sender, measured one by one (``in_earshot`` for all)."""
-    return np.flatnonzero(np.linalg.norm(xy - xy[sender], axis=1) <= range_m).tolist()
+    """Who is within ``range_m`` of the sender, measured one by one (``in_earshot`` for all):
+    √(dx² + dy²), the float operations of ``np.linalg.norm`` along a row, without its overhead."""
+    d = xy - xy[sender]
+    dx, dy = d[:, 0], d[:, 1]
+    return np.flatnonzero(np.sqrt(dx * dx + dy * dy) <= range_m).tolist()
 
 
 def in_earshot(xy: np.ndarray, range_m: float) -> tuple[float, np.ndarray, np.ndarray]:

@@ -18,6 +18,7 @@ from rescue_des.comms import Item, Packet
 from rescue_des.world import CIVILIAN
 
 SHOUT_EVERY = 3  # cycles between two calls for help of a buried civilian
+DOUBT_AFTER_CYCLES = 5  # a locked civilian tries again a blockade it saw this many cycles ago
 
 
 class Civilian(Agent):
@@ -76,9 +77,29 @@ class Civilian(Agent):
         result = yield from self.travel(goal)
         if result == "locked":
             road = self.first_blocked_on_ideal_route(goal)
-            if road is not None:
+            if road is None:
+                yield self.next_cycle()
+            else:
                 self.locked_road = road  # ``travel`` says "unlocked" when it walks on
-                self.outbox = [Item("locked", road, float(self.kind), h, seen=sim.now)]
-                self.flush()
-            yield self.next_cycle()
-            self.forget_old_blocks(horizon_cycles=5)
+                self.say_locked(road)
+                # it says so again every cycle while nothing changes, woken when something does
+                yield sim.waiting.sleep_locked(self, goal, road)
+            self.forget_old_blocks(horizon_cycles=DOUBT_AFTER_CYCLES)
+
+    def say_locked(self, road: int) -> None:
+        self.outbox = [Item("locked", road, float(self.kind), self.h, seen=self.sim.now)]
+        self.flush()
+
+    def stays_locked(self, goal: int, version: int, cutoff: float) -> bool:
+        """Whether this cycle's turn of a civilian locked on its way to ``goal`` would end where
+        the last one did, saying it is locked: its belief is as it was then (``version``), none of
+        the blockades it knows was seen before ``cutoff`` (``forget_old_blocks`` would doubt it),
+        and ``goal`` is still its nearest refuge with a bed."""
+        b = self.belief
+        known_at, oldest = self._oldest_block
+        return (
+            b.version == version
+            and known_at == version
+            and oldest >= cutoff
+            and self.sim.nearest_refuge_node(self.node) == goal
+        )

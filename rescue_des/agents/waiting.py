@@ -25,6 +25,7 @@ class WaitingCivilians:
         self.wake_cycle = np.full(n, ASLEEP_FOREVER, np.int64)
         self.slept_in = np.zeros(n, np.int8)  # per human: the state it fell asleep in, 0 awake
         self._events: dict[int, object] = {}
+        self._locked: dict[int, tuple] = {}  # human → (civilian, goal, road, belief version, event)
 
     def state(self) -> np.ndarray:
         """Per human: CARRIED, WAITING (``Civilian.live``'s test: buried, or hurt in a building
@@ -51,15 +52,37 @@ class WaitingCivilians:
         self.wake_cycle[human] = until_cycle
         return event
 
+    def sleep_locked(self, civilian, goal: int, road: int):
+        """An event for a civilian locked behind ``road`` on its way to ``goal``: each cycle's
+        turn it says so again on its behalf (``Civilian.say_locked``) while its turn would
+        change nothing else (``Civilian.stays_locked``), and fires at the first that would."""
+        event = self.sim.env.event()
+        self._locked[civilian.h] = (civilian, goal, road, civilian.belief.version, event)
+        return event
+
     def wake_due(self) -> None:
-        if not self._events:
+        if not self._events and not self._locked:
             return
-        asleep = self.slept_in > 0
-        due = asleep & ((self.wake_cycle <= self.sim.cycle) | (self.state() != self.slept_in))
-        for h in np.flatnonzero(due).tolist():
-            self.slept_in[h] = 0
-            self.wake_cycle[h] = ASLEEP_FOREVER
-            self._events.pop(h).succeed()
+        sim = self.sim
+        state = self.state()
+        if self._events:
+            asleep = self.slept_in > 0
+            due = asleep & ((self.wake_cycle <= sim.cycle) | (state != self.slept_in))
+            for h in np.flatnonzero(due).tolist():
+                self.slept_in[h] = 0
+                self.wake_cycle[h] = ASLEEP_FOREVER
+                self._events.pop(h).succeed()
+        if self._locked:
+            from rescue_des.agents.civilian import DOUBT_AFTER_CYCLES
+
+            cutoff = sim.now - DOUBT_AFTER_CYCLES * sim.dt
+            alive = sim.alive
+            for h, (civilian, goal, road, version, event) in list(self._locked.items()):
+                if state[h] == 0 and alive[h] and civilian.stays_locked(goal, version, cutoff):
+                    civilian.say_locked(road)
+                else:
+                    del self._locked[h]
+                    event.succeed()
 
     def run(self):
         """The process: at every cycle's turn of the agents (one second after its physics)."""
