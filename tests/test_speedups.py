@@ -273,3 +273,33 @@ def test_first_blocked_road_of_the_ideal_route_is_kept_only_while_it_holds() -> 
             agent.belief.learn_road(int(rng.choice(ideal)), bool(rng.random() < 0.4), float(step))
         expected = next((int(r) for r in ideal if agent.belief.passable[r] == 0), None)
         assert agent.first_blocked_on_ideal_route(target) == expected, step
+
+
+def test_routes_answered_from_the_graph_without_blockades_are_shortest_on_the_belief() -> None:
+    """A blocked set that the unblocked shortest route avoids gets that route, with no search; a
+    target the unblocked graph cannot reach is unreachable; every answer is a shortest route of
+    the belief's graph that uses no blocked road (equal routes may be told apart otherwise)."""
+    from rescue_des.city.routing import all_ideal_trees
+
+    city = generate_city(CityParams(buildings=300), seed=5)
+    graph = road_graph(city)
+    full = graph.matrix(None)
+    ideal = all_ideal_trees(graph, full)
+    assert ideal is not None and ideal.shape == (city.n_nodes, city.n_nodes)
+    from scipy.sparse.csgraph import dijkstra
+
+    for s in (0, city.n_nodes // 2, city.n_nodes - 1):  # each row is the search from that source alone
+        assert np.array_equal(ideal[s], dijkstra(full, directed=True, indices=s, return_predecessors=True)[1])
+    trees = RouteTrees(graph, ideal_pred=ideal)
+    rng = np.random.default_rng(1)
+    for _ in range(300):
+        blocked = rng.random(city.n_roads) < float(rng.choice([0.01, 0.05, 0.3]))
+        source, target = (int(x) for x in rng.integers(city.n_nodes, size=2))
+        key = np.flatnonzero(blocked).tobytes()
+        got = trees.route(source, target, key, blocked, lambda b=blocked: graph.masked(b))
+        plain = graph.route(source, target, blocked, matrix=graph.masked(blocked))
+        assert (got is None) == (plain is None)
+        if got is not None:
+            assert not blocked[got].any()
+            assert np.isclose(graph.length[got].sum(), graph.length[plain].sum(), rtol=1e-12, atol=0)
+    assert trees.ideal_answers > 0 and trees.misses > 0

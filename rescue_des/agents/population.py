@@ -15,7 +15,7 @@ from rescue_des.agents.fire_brigade import FireBrigade
 from rescue_des.agents.perception import build_sight
 from rescue_des.agents.police import PoliceForce
 from rescue_des.agents.waiting import WaitingCivilians
-from rescue_des.city.routing import RouteTrees
+from rescue_des.city.routing import RouteTrees, all_ideal_trees
 from rescue_des.police import features as feat
 from rescue_des.police.learners import make_learner
 from rescue_des.world import AMBULANCE_TEAM, CIVILIAN, FIRE_BRIGADE, POLICE_FORCE
@@ -33,7 +33,9 @@ def start_agents(sim) -> None:
     range_m = sim.scenario.perception.range_m
     sim.sight = sim.prepared.memo(("sight", range_m), lambda: build_sight(city, range_m))
     sim.full_matrix = sim.prepared.memo(("full_matrix",), lambda: sim.prepared.graph.matrix(None))
-    sim.route_trees = RouteTrees(sim.prepared.graph)
+    graph = sim.prepared.graph
+    ideal_pred = sim.prepared.memo(("ideal_trees",), lambda: all_ideal_trees(graph, sim.full_matrix))
+    sim.route_trees = RouteTrees(graph, ideal_pred=ideal_pred)
     sim.path_geometry = sim.prepared.memo(("path_geometry",), lambda: feat.path_geometry(sim.prepared))
     kinds = sim.humans.kind
     # human h's belief is row h of one store; only responders keep fire rows

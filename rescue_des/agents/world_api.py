@@ -54,7 +54,8 @@ class AgentWorldAPI:
 
     def ideal_route(self, source: int, target: int) -> list[int] | None:
         """The shortest route ignoring every blockade (what a locked agent asks to open)."""
-        return self.route_trees.route(source, target, b"ideal", None, lambda: self.full_matrix)
+        trees = self.route_trees
+        return trees.route(source, target, trees.IDEAL, None, lambda: self.full_matrix)
 
     # ---- buildings and water --------------------------------------------------------------
     def far_fires_seen_from(self, node: int) -> np.ndarray:

@@ -156,8 +156,19 @@ class RouteTrees:
     REACH_ROADS = 6.0  # ... and at least this many median roads
     WIDEN = 4.0  # a search that fell short is done again this much farther, then whole
 
-    def __init__(self, graph: RoadGraph, max_bytes: int = 64 * 2**20, max_routes: int = 50_000) -> None:
+    IDEAL = b"ideal"  # the key under which callers ask for routes on the graph without blockades
+
+    ALL_IDEAL_UP_TO_NODES = 1000  # graphs this small get every source's tree without blockades at once
+
+    def __init__(
+        self,
+        graph: RoadGraph,
+        max_bytes: int = 64 * 2**20,
+        max_routes: int = 50_000,
+        ideal_pred: np.ndarray | None = None,
+    ) -> None:
         self.graph = graph
+        self.ideal_pred = ideal_pred  # (N, N): row s, the tree from s without blockades (``all_ideal_trees``)
         self.max_trees = max(8, max_bytes // max(1, 4 * graph.n_nodes))
         self.max_routes = max_routes
         self._trees: OrderedDict[tuple[bytes, int], tuple[np.ndarray, float]] = OrderedDict()
@@ -167,6 +178,7 @@ class RouteTrees:
         self.hits = 0
         self.misses = 0
         self.widened = 0
+        self.ideal_answers = 0
 
     def reach(self, source: int, target: int) -> float:
         """The first bound of a search from ``source`` for ``target``."""
@@ -188,6 +200,9 @@ class RouteTrees:
         ``matrix()`` builds for the blocked set named by ``key`` (called only on a miss)."""
         if source == target:
             return []
+        if key == self.IDEAL and self.ideal_pred is not None:
+            pred = self.ideal_pred[source]
+            return None if pred[target] < 0 else self.graph.walk_back(pred, source, target, None)
         question = (key, source, target)
         if question in self._routes:
             self.hits += 1
@@ -198,6 +213,12 @@ class RouteTrees:
         if tree is not None and (tree[0][target] >= 0 or tree[1] == np.inf):
             self.hits += 1
             self._trees.move_to_end((key, source))
+        elif (answer := self._from_ideal(source, target, key, blocked)) is not None:
+            route = answer[0]
+            self._routes[question] = route
+            if len(self._routes) > self.max_routes:
+                self._routes.popitem(last=False)
+            return None if route is None else list(route)
         else:
             self.misses += 1
             limit = self.reach(source, target)
@@ -215,6 +236,29 @@ class RouteTrees:
             self._routes.popitem(last=False)
         return None if route is None else list(route)
 
+    def _from_ideal(self, source: int, target: int, key: bytes, blocked: np.ndarray | None) -> tuple | None:
+        """``(route,)`` when the answer on this blocked set follows, without a search, from the
+        graph without blockades, if that answer is at hand (kept, or on a kept tree): leaving
+        roads out cannot make a route shorter, so a shortest route of the whole graph that
+        avoids every blocked road is a shortest route here, and a target that the whole graph
+        cannot reach is out of reach here too. None when it does not follow."""
+        if blocked is None or key == self.IDEAL:
+            return None
+        if self.ideal_pred is not None:
+            pred = self.ideal_pred[source]
+            ideal = None if pred[target] < 0 else self.graph.walk_back(pred, source, target, None)
+        else:
+            ideal = self._routes.get((self.IDEAL, source, target), False)
+        if ideal is False:
+            tree = self._trees.get((self.IDEAL, source))
+            if tree is None or not (tree[0][target] >= 0 or tree[1] == np.inf):
+                return None
+            ideal = None if tree[0][target] < 0 else self.graph.walk_back(tree[0], source, target, None)
+        if ideal is not None and blocked[ideal].any():
+            return None
+        self.ideal_answers += 1
+        return (None if ideal is None else list(ideal),)
+
     def _search(self, m: csr_matrix, source: int, target: int, limit: float) -> tuple[np.ndarray, float]:
         """(predecessors, bound) of a search that reached ``target`` or all it can reach (the
         bound is then ∞: the tree is complete): at ``limit``, then ``WIDEN`` times farther, then
@@ -227,6 +271,17 @@ class RouteTrees:
                 return pred.astype(np.int32), np.inf
             self.widened += 1
         raise AssertionError("unreachable: the last bound is infinite")
+
+
+def all_ideal_trees(graph: RoadGraph, matrix: csr_matrix) -> np.ndarray | None:
+    """Every source's shortest-path tree on the graph without blockades (``matrix``), as rows of
+    predecessors, for graphs of up to ``RouteTrees.ALL_IDEAL_UP_TO_NODES`` nodes (a few MB, a
+    few hundredths of a second; kept with the prepared city, as a table of the map alone);
+    None for bigger ones. Row s is what a search from s alone gives."""
+    if graph.n_nodes > RouteTrees.ALL_IDEAL_UP_TO_NODES or graph.n_nodes == 0:
+        return None
+    _, pred = dijkstra(matrix, directed=True, return_predecessors=True)
+    return pred.astype(np.int32)
 
 
 def has_frontier(m: csr_matrix, reached: np.ndarray) -> bool:
