@@ -98,13 +98,19 @@ class FarFires:
         self.building_xy = building_xy
         self.m_per_cycle = m_per_cycle
         self._for: tuple[int, np.ndarray] | None = None
-        self._xy = self._reach2 = np.zeros(0)
+        self._x = self._y = self._reach2 = np.zeros(0)
 
     def seen_from(self, xy: np.ndarray, ignited: np.ndarray, ignition_cycle: np.ndarray, cycle: int) -> np.ndarray:
         if len(ignited) == 0 or self.m_per_cycle <= 0:
             return ignited[:0]
         if self._for is None or self._for[0] != cycle or self._for[1] is not ignited:
             reach = (cycle - ignition_cycle[ignited]) * self.m_per_cycle
-            self._for, self._xy, self._reach2 = (cycle, ignited), self.building_xy[ignited], reach * reach
-        d2 = ((self._xy - xy) ** 2).sum(axis=1)
-        return ignited[d2 <= self._reach2]
+            points = self.building_xy[ignited]
+            self._for, self._reach2 = (cycle, ignited), reach * reach
+            self._x, self._y = np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1])
+        # (x - x₀)² + (y - y₀)²: what ``far_fires``'s row sum of squares computes, bit for bit
+        dx, dy = self._x - xy[0], self._y - xy[1]
+        dx *= dx
+        dy *= dy
+        dx += dy
+        return ignited[dx <= self._reach2]
