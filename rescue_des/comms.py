@@ -41,6 +41,13 @@ class Packet(list):
     _others: list[Item] | None = None
     _reports: int | None = None
     _named_blocked: list[tuple[int, float]] | None = None
+    _topics: frozenset[str] | None = None
+
+    def topics(self) -> frozenset[str]:
+        """The topics of its items (most messages carry one or two: a call for help, a report)."""
+        if self._topics is None:
+            self._topics = frozenset(it.topic for it in self)
+        return self._topics
 
     def road_states(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(roads, passable, seen) of the blockade and cleared items."""

@@ -30,9 +30,12 @@ def hear_all(agents: list[Agent], packet: Packet, t: float) -> None:
         for a in agents:
             a.hear(packet, t)
         return
-    store.hear_roads(beliefs, *packet.road_states())
-    store.hear_fires(beliefs, *packet.fires())
-    if packet.cleared() or packet.others():
+    topics = packet.topics()
+    if "blockade" in topics or "cleared" in topics:
+        store.hear_roads(beliefs, *packet.road_states())
+    if "fire" in topics:
+        store.hear_fires(beliefs, *packet.fires())
+    if "cleared" in topics or packet.others():
         for a in agents:
             a.hear_rest(packet)
     else:  # nothing else to fold in: only the agents that react to news hear more
