@@ -90,16 +90,16 @@ class Civilian(Agent):
         self.outbox = [Item("locked", road, float(self.kind), self.h, seen=self.sim.now)]
         self.flush()
 
-    def stays_locked(self, goal: int, version: int, cutoff: float) -> bool:
+    def stays_locked(self, goal: int, version: int) -> bool:
         """Whether this cycle's turn of a civilian locked on its way to ``goal`` would end where
         the last one did, saying it is locked: its belief is as it was then (``version``), none of
-        the blockades it knows was seen before ``cutoff`` (``forget_old_blocks`` would doubt it),
-        and ``goal`` is still its nearest refuge with a bed."""
-        b = self.belief
+        the blockades it knows is old enough for ``forget_old_blocks`` to doubt it, and ``goal``
+        is still its nearest refuge with a bed."""
+        sim, b = self.sim, self.belief
         known_at, oldest = self._oldest_block
         return (
             b.version == version
             and known_at == version
-            and oldest >= cutoff
-            and self.sim.nearest_refuge_node(self.node) == goal
+            and oldest >= sim.now - DOUBT_AFTER_CYCLES * sim.dt
+            and sim.nearest_refuge_node(self.node) == goal
         )

@@ -1,13 +1,15 @@
-"""Civilians who can only wait (buried, hurt, carried) sleep between the turns that matter.
+"""Civilians who can only wait (buried, hurt, carried, locked) sleep between the turns that matter.
 
-A buried or hurt civilian does something one cycle in ``SHOUT_EVERY`` (it calls for help), and
-a carried one nothing at all until it is set down; waking each of them every cycle to find
-that out was most of a big city's run. Instead each sleeps on an event of its own, and one
-process, once a cycle at the instant the agents' turns begin, finds in numpy the sleepers
-whose turn has come or whose state changed (dug out, healed, loaded, set down, dead) and
-wakes those, in index order. A woken civilian then does what it always did: what it does
-depends only on the state it wakes to, which is the same state it would have seen waking
-every cycle (a change shows at the next cycle's turn either way).
+A buried or hurt civilian does something one cycle in ``SHOUT_EVERY`` (it calls for help), a
+carried one nothing at all until it is set down, and a locked one only says again that it is
+locked; waking each of them every cycle to find that out was a large part of a big city's run.
+Instead each sleeps on an event of its own, and one process, once a cycle at the instant the
+agents' turns begin, finds in numpy the sleepers whose turn has come or whose state changed
+(dug out, healed, loaded, set down, dead) and wakes those, in index order; for a locked one
+whose turn would change nothing else it says "locked" on its behalf. A woken civilian then does
+what it always did: what it does depends only on the state it wakes to, which is the state it
+would have seen waking every cycle (a change shows at the next cycle's turn either way). Only
+the order of events within an instant differs.
 """
 
 from __future__ import annotations
@@ -73,12 +75,9 @@ class WaitingCivilians:
                 self.wake_cycle[h] = ASLEEP_FOREVER
                 self._events.pop(h).succeed()
         if self._locked:
-            from rescue_des.agents.civilian import DOUBT_AFTER_CYCLES
-
-            cutoff = sim.now - DOUBT_AFTER_CYCLES * sim.dt
             alive = sim.alive
             for h, (civilian, goal, road, version, event) in list(self._locked.items()):
-                if state[h] == 0 and alive[h] and civilian.stays_locked(goal, version, cutoff):
+                if state[h] == 0 and alive[h] and civilian.stays_locked(goal, version):
                     civilian.say_locked(road)
                 else:
                     del self._locked[h]
