@@ -10,6 +10,12 @@ need the whole map searched. scipy's Dijkstra with a ``limit`` settles the nodes
 the order a search of the whole map does, equal route lengths included, so a bounded search
 gives the same tree there and the same routes (checked on every reference run: digests
 unchanged, and by ``tests/test_speedups.py`` on a grid of equal roads).
+
+Many searches need not run at all: when the shortest route of the graph without blockades
+avoids every road a belief knows blocked, it is a shortest route of that belief too (leaving
+roads out cannot shorten a route), so ``RouteTrees`` answers with it. Among routes of equal
+length it may pick another than a search of the belief would (on the reference runs it never
+did); every answer is a shortest route on the belief.
 """
 
 from __future__ import annotations
@@ -145,7 +151,9 @@ class RouteTrees:
     with a bound four times larger, then unbounded; a search that ends inside a closed pocket
     (no open road leads out of what it reached) needs no second. The answer is the one a
     search of the whole map gives (``RoadGraph.route``; see the module's docstring): only its
-    cost changes, about the share of the map within reach.
+    cost changes, about the share of the map within reach. Before a search, the route without
+    blockades is tried, when it is at hand (``_from_ideal``: from ``ideal_pred``, every source's
+    unblocked tree of a small map, or from what was kept under ``IDEAL``).
     Least recently used trees go first beyond ``max_bytes``; the routes already read off a
     tree are kept longer (up to ``max_routes``), since the same agent asks the same question
     again and again (a stuck civilian, every cycle).
