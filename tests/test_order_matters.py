@@ -1,9 +1,9 @@
 """The police's order matters on the papers' own map (a sentinel, not the statistics).
 
 On the RoboCup 2006 Virtual City with the papers' full population (``scenarios/vc2006.toml``:
-least-fiery brigades, RCRS's clear rate) the landscape over ten seeds puts random order 3.7 points
-below α = 1 (p = 0.087; 16.5 and 7.1 below on its 7th and 10th seeds) and the police standing
-still 38 below: civilians and ambulances wait behind the roads a random police leaves for
+least-fiery brigades, RCRS's clear rate) the landscape over ten seeds puts random order 4.7 points
+below α = 1 (p = 0.071; 18.4 and 9.1 below on its 7th and 10th seeds) and the police standing
+still 37 below: civilians and ambulances wait behind the roads a random police leaves for
 later, and a fire the police never open the way to escapes. Three seeds of that landscape check
 both channels stay open; if the world stopped caring which road is cleared first, the first
 test would fail, and if fires no longer needed the police, the second would.
