@@ -1,0 +1,27 @@
+"""``bench/compare_commits.py`` refuses what it cannot compare in one line, before any run."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[1] / "bench" / "compare_commits.py"
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["no-such-revision"], "is not a commit"),
+        (["HEAD", "--cases", "default"], "is not CITY:RESPONDERS"),
+        (["HEAD", "--cases", "town:all"], "is not CITY:RESPONDERS"),
+        (["HEAD", "--rounds", "0"], "at least 1"),
+    ],
+)
+def test_bad_arguments_get_one_line_and_a_nonzero_exit(args, needle) -> None:
+    out = subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True, timeout=60)
+    assert out.returncode != 0
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], out.stderr
