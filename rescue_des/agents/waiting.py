@@ -32,13 +32,9 @@ class WaitingCivilians:
     def state(self) -> np.ndarray:
         """Per human: CARRIED, WAITING (``Civilian.live``'s test: buried, or hurt in a building
         that is not a refuge), or 0."""
-        sim, h, d = self.sim, self.sim.humans, self.sim.damage
+        sim, h = self.sim, self.sim.humans
         carried = h.carried_by >= 0
-        inside = h.building >= 0
-        in_refuge = np.zeros(h.n, bool)
-        in_refuge[inside] = sim.refuge_mask[h.building[inside]]
-        hurt = (d.collapse > 0) | (d.bury > 0) | (d.fire > 0)
-        waiting = ~carried & ~in_refuge & ((h.buried > 0) | (inside & hurt))
+        waiting = ~carried & ~sim.in_refuge_all() & ((h.buried > 0) | ((h.building >= 0) & sim.hurt_all()))
         out = np.zeros(h.n, np.int8)
         out[waiting] = WAITING
         out[carried] = CARRIED

@@ -130,16 +130,25 @@ class AgentWorldAPI:
             and self.hurt(human)
         )
 
+    def hurt_all(self) -> np.ndarray:
+        """``hurt`` for every human at once."""
+        d = self.damage
+        return (d.collapse > 0) | (d.bury > 0) | (d.fire > 0)
+
+    def in_refuge_all(self) -> np.ndarray:
+        """``in_refuge`` for every human at once."""
+        h = self.humans
+        inside = h.building >= 0
+        out = np.zeros(h.n, bool)
+        out[inside] = self.refuge_mask[h.building[inside]]
+        return out
+
     def needs_ambulance(self) -> np.ndarray:
         """Per human, whether an agent looking at it would report it to the ambulances: alive in
         a building, not carried, and buried or (``waits_for_ambulance``) hurt and waiting."""
-        h, d = self.humans, self.damage
-        inside = h.building >= 0
-        in_refuge = np.zeros(h.n, bool)
-        in_refuge[inside] = self.refuge_mask[h.building[inside]]
-        hurt = (d.collapse > 0) | (d.bury > 0) | (d.fire > 0)
-        waits = (h.kind == CIVILIAN) & (h.buried <= 0) & ~in_refuge & hurt
-        return self.alive & inside & (h.carried_by < 0) & ((h.buried > 0) | waits)
+        h = self.humans
+        waits = (h.kind == CIVILIAN) & (h.buried <= 0) & ~self.in_refuge_all() & self.hurt_all()
+        return self.alive & (h.building >= 0) & (h.carried_by < 0) & ((h.buried > 0) | waits)
 
     def true_belief(self, heard) -> Belief:
         """The world's state now as a belief: every road's passability, every building's

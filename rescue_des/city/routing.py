@@ -152,7 +152,7 @@ class RouteTrees:
     (no open road leads out of what it reached) needs no second. The answer is the one a
     search of the whole map gives (``RoadGraph.route``; see the module's docstring): only its
     cost changes, about the share of the map within reach. Before a search, the route without
-    blockades is tried, when it is at hand (``_from_ideal``: from ``ideal_pred``, every source's
+    blockades is tried, when it is at hand (``_unblocked_at_hand``: from ``ideal_pred``, every source's
     unblocked tree of a small map, or from what was kept under ``IDEAL``).
     Least recently used trees go first beyond ``max_bytes``; the routes already read off a
     tree are kept longer (up to ``max_routes``), since the same agent asks the same question
@@ -209,8 +209,7 @@ class RouteTrees:
         if source == target:
             return []
         if key == self.IDEAL and self.ideal_pred is not None:
-            pred = self.ideal_pred[source]
-            return None if pred[target] < 0 else self.graph.walk_back(pred, source, target, None)
+            return self._read(self.ideal_pred[source], source, target, None)
         question = (key, source, target)
         if question in self._routes:
             self.hits += 1
@@ -218,54 +217,50 @@ class RouteTrees:
             route = self._routes[question]
             return None if route is None else list(route)
         tree = self._trees.get((key, source))
-        if tree is not None and (tree[0][target] >= 0 or tree[1] == np.inf):
+        if _covers(tree, target):
             self.hits += 1
             self._trees.move_to_end((key, source))
-        elif (answer := self._from_ideal(source, target, key, blocked)) is not None:
-            route = answer[0]
-            self._routes[question] = route
-            if len(self._routes) > self.max_routes:
-                self._routes.popitem(last=False)
-            return None if route is None else list(route)
-        else:
-            self.misses += 1
-            limit = self.reach(source, target)
-            if tree is not None:  # the kept tree stops short of this target: search farther
-                limit = max(limit, tree[1] * self.WIDEN)
-            tree = self._search(matrix(), source, target, limit)
-            self._trees[(key, source)] = tree
-            self._trees.move_to_end((key, source))
-            if len(self._trees) > self.max_trees:
-                self._trees.popitem(last=False)
-        pred = tree[0]
-        route = None if pred[target] < 0 else self.graph.walk_back(pred, source, target, blocked)
+            return self._keep(question, self._read(tree[0], source, target, blocked))
+        if blocked is not None and key != self.IDEAL:
+            unblocked = self._unblocked_at_hand(source, target)
+            # leaving roads out cannot make a route shorter: a shortest route of the graph without
+            # blockades that avoids every blocked road is a shortest route here, and a target that
+            # graph cannot reach is out of reach here too
+            if unblocked is None or (unblocked is not False and not blocked[unblocked].any()):
+                self.ideal_answers += 1
+                return self._keep(question, unblocked)
+        self.misses += 1
+        limit = self.reach(source, target)
+        if tree is not None:  # the kept tree stops short of this target: search farther
+            limit = max(limit, tree[1] * self.WIDEN)
+        tree = self._search(matrix(), source, target, limit)
+        self._trees[(key, source)] = tree
+        self._trees.move_to_end((key, source))
+        if len(self._trees) > self.max_trees:
+            self._trees.popitem(last=False)
+        return self._keep(question, self._read(tree[0], source, target, blocked))
+
+    def _read(self, pred: np.ndarray, source: int, target: int, blocked: np.ndarray | None) -> list[int] | None:
+        """The route to ``target`` off a tree of predecessors, None when the tree does not reach it."""
+        return None if pred[target] < 0 else self.graph.walk_back(pred, source, target, blocked)
+
+    def _keep(self, question: tuple[bytes, int, int], route: list[int] | None) -> list[int] | None:
+        """Keep the answer (least recently asked first out) and hand out a copy."""
         self._routes[question] = route
         if len(self._routes) > self.max_routes:
             self._routes.popitem(last=False)
         return None if route is None else list(route)
 
-    def _from_ideal(self, source: int, target: int, key: bytes, blocked: np.ndarray | None) -> tuple | None:
-        """``(route,)`` when the answer on this blocked set follows, without a search, from the
-        graph without blockades, if that answer is at hand (kept, or on a kept tree): leaving
-        roads out cannot make a route shorter, so a shortest route of the whole graph that
-        avoids every blocked road is a shortest route here, and a target that the whole graph
-        cannot reach is out of reach here too. None when it does not follow."""
-        if blocked is None or key == self.IDEAL:
-            return None
+    def _unblocked_at_hand(self, source: int, target: int) -> list[int] | bool | None:
+        """The route without blockades when it is at hand without a search (``ideal_pred``, or
+        what was kept under ``IDEAL``): the roads, None when unreachable, False when not at hand."""
         if self.ideal_pred is not None:
-            pred = self.ideal_pred[source]
-            ideal = None if pred[target] < 0 else self.graph.walk_back(pred, source, target, None)
-        else:
-            ideal = self._routes.get((self.IDEAL, source, target), False)
-        if ideal is False:
-            tree = self._trees.get((self.IDEAL, source))
-            if tree is None or not (tree[0][target] >= 0 or tree[1] == np.inf):
-                return None
-            ideal = None if tree[0][target] < 0 else self.graph.walk_back(tree[0], source, target, None)
-        if ideal is not None and blocked[ideal].any():
-            return None
-        self.ideal_answers += 1
-        return (None if ideal is None else list(ideal),)
+            return self._read(self.ideal_pred[source], source, target, None)
+        kept = self._routes.get((self.IDEAL, source, target), False)
+        if kept is not False:
+            return kept
+        tree = self._trees.get((self.IDEAL, source))
+        return self._read(tree[0], source, target, None) if _covers(tree, target) else False
 
     def _search(self, m: csr_matrix, source: int, target: int, limit: float) -> tuple[np.ndarray, float]:
         """(predecessors, bound) of a search that reached ``target`` or all it can reach (the
@@ -279,6 +274,12 @@ class RouteTrees:
                 return pred.astype(np.int32), np.inf
             self.widened += 1
         raise AssertionError("unreachable: the last bound is infinite")
+
+
+def _covers(tree: tuple[np.ndarray, float] | None, target: int) -> bool:
+    """Whether a kept tree answers for ``target``: it reaches it, or it is complete (the target
+    is out of reach)."""
+    return tree is not None and (tree[0][target] >= 0 or tree[1] == np.inf)
 
 
 def all_ideal_trees(graph: RoadGraph, matrix: csr_matrix) -> np.ndarray | None:
