@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -73,14 +74,29 @@ print(json.dumps({"buildings": prepared.city.n_buildings, "roads": prepared.city
 VC2006 = str(Path(__file__).resolve().parents[1] / "scenarios" / "vc2006.toml")
 
 
-def measure(city, responders: str, cycles: int, repeat: int, kobe: str, civilians: int | None = None, inert=()) -> dict:
+# run another checkout's package (``measure``'s ``tree``) instead of the installed one: an editable
+# install's finder would otherwise win over sys.path
+OTHER_TREE = r"""
+import os, sys
+sys.meta_path = [f for f in sys.meta_path if "editable" not in repr(f).lower()]
+sys.path.insert(0, os.environ["RESCUE_DES_TREE"])
+"""
+
+
+def measure(
+    city, responders: str, cycles: int, repeat: int, kobe: str, civilians: int | None = None, inert=(), tree=None
+) -> dict:
     """One case in a process of its own; ``inert``: (module, class) pairs of agent kinds whose
-    processes sleep from the start (they are placed, seen, buried and scored, but never act)."""
+    processes sleep from the start (they are placed, seen, buried and scored, but never act);
+    ``tree``: a checkout whose ``rescue_des`` runs instead of this one (``compare_commits.py``)."""
     spec = {"map": city, "responders": responders, "cycles": cycles, "repeat": repeat, "kobe": kobe, "vc2006": VC2006}
     spec["inert"] = [list(pair) for pair in inert]
     if civilians:
         spec["civilians"] = civilians
-    out = subprocess.run([sys.executable, "-c", CASE, json.dumps(spec)], capture_output=True, text=True)
+    code, env = CASE, None
+    if tree is not None:
+        code, env = OTHER_TREE + CASE, {**os.environ, "RESCUE_DES_TREE": str(tree)}
+    out = subprocess.run([sys.executable, "-c", code, json.dumps(spec)], capture_output=True, text=True, env=env)
     if out.returncode != 0:
         last = (out.stderr.strip().splitlines() or ["(no message)"])[-1]
         raise SystemExit(f"bench case {city} ({responders} responding) failed: {last}")

@@ -16,43 +16,14 @@ generated city with the population ``bench/bench_engine.py`` gives it); RESPONDE
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-
-CASE = r"""
-import json, os, sys, time
-# this tree's package, not the one installed in the environment (an editable install's finder
-# would otherwise win over sys.path)
-sys.meta_path = [f for f in sys.meta_path if "editable" not in repr(f).lower()]
-sys.path.insert(0, os.environ["TREE"])
-from rescue_des import load_scenario, run
-from rescue_des.city.load import load_city
-from rescue_des.city.prepared import prepare_city
-from rescue_des.scenario import parse_scenario
-city, responders, repeat = sys.argv[1], sys.argv[2], int(sys.argv[3])
-if city == "default":
-    scen = load_scenario(None)
-else:
-    n = int(city)
-    scen = parse_scenario({"name": f"gen{n}", "map": {"format": "generated", "generate": {"buildings": n}},
-                           "population": {"civilians": n // 18, "fire_brigades": 10, "police_forces": 10,
-                                          "ambulance_teams": 8, "fire_points": max(5, n // 260)}})
-prepared = prepare_city(load_city(scen), scen.police.free_police, seed=scen.map.generate.seed)
-run(scen, seed=1, cycles=300, responders=responders, prepared=prepared)  # builds the city's tables
-best = None
-for _ in range(repeat):
-    t = time.process_time()
-    r = run(scen, seed=1, cycles=300, responders=responders, prepared=prepared)
-    used = time.process_time() - t
-    best = used if best is None else min(best, used)
-print(json.dumps({"cpu": best, "score": r.score, "digest": r.digest[:8]}))
-"""
+sys.path.insert(0, str(REPO / "bench"))
+from bench_engine import measure  # noqa: E402  (the benches' one way to run a case)
 
 
 def parse_cases(text: str) -> list[tuple[str, str]]:
@@ -67,16 +38,11 @@ def parse_cases(text: str) -> list[tuple[str, str]]:
     return cases
 
 
-def measure(tree: Path, city: str, responders: str) -> dict:
-    repeat = "1" if city != "default" and int(city) >= 5000 else "3"
-    env = {**os.environ, "TREE": str(tree)}
-    out = subprocess.run(
-        [sys.executable, "-c", CASE, city, responders, repeat], capture_output=True, text=True, env=env
-    )
-    if out.returncode != 0:
-        last = (out.stderr.strip().splitlines() or ["(no message)"])[-1]
-        raise SystemExit(f"case {city}:{responders} failed in {tree}: {last}")
-    return json.loads(out.stdout.strip().splitlines()[-1])
+def run_case(tree: Path, city: str, responders: str) -> dict:
+    """The best of a few runs on one prepared city (of 2 for 5,000 buildings and more; the first
+    run also builds the city's tables)."""
+    big = city != "default" and int(city) >= 5000
+    return measure(city if city == "default" else int(city), responders, 300, 2 if big else 4, "", tree=tree)
 
 
 def main() -> None:
@@ -106,18 +72,18 @@ def main() -> None:
             for city, responders in cases:
                 for _ in range(args.rounds):
                     for side, tree in sides.items():
-                        m = measure(tree, city, responders)
+                        m = run_case(tree, city, responders)
                         key = (city, responders, side)
-                        if key not in best or m["cpu"] < best[key]["cpu"]:
+                        if key not in best or m["cpu_s"] < best[key]["cpu_s"]:
                             best[key] = m
                 b, t = best[(city, responders, "base")], best[(city, responders, "this")]
                 print(
-                    f"{city + ':' + responders:>14} {b['cpu']:>10.2f} {t['cpu']:>10.2f} {t['cpu'] / b['cpu']:>6.3f}  "
-                    f"{b['score']:.2f} / {t['score']:.2f}  {b['digest']} / {t['digest']}",
+                    f"{city + ':' + responders:>14} {b['cpu_s']:>10.2f} {t['cpu_s']:>10.2f} {t['cpu_s'] / b['cpu_s']:>6.3f}  "
+                    f"{b['score']:.2f} / {t['score']:.2f}  {b['digest'][:8]} / {t['digest'][:8]}",
                     flush=True,
                 )
             for side in sides:
-                got = {k[:2]: v["cpu"] for k, v in best.items() if k[2] == side}
+                got = {k[:2]: v["cpu_s"] for k, v in best.items() if k[2] == side}
                 parts = []
                 if ("default", "none") in got and ("default", "all") in got:
                     parts.append(f"every ÷ nobody {got[('default', 'all')] / got[('default', 'none')]:.2f}")
