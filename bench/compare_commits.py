@@ -20,10 +20,17 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from typing import NoReturn
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "bench"))
 from bench_engine import measure  # noqa: E402  (the benches' one way to run a case)
+
+
+def refuse(message: str) -> NoReturn:
+    """A bad argument: one line on stderr and exit code 2, before any run."""
+    print(message, file=sys.stderr)
+    raise SystemExit(2)
 
 
 def parse_cases(text: str) -> list[tuple[str, str]]:
@@ -31,9 +38,7 @@ def parse_cases(text: str) -> list[tuple[str, str]]:
     for part in text.split(","):
         city, _, responders = part.partition(":")
         if not (city == "default" or city.isdigit()) or responders not in ("all", "none"):
-            raise SystemExit(
-                f"--cases: {part!r} is not CITY:RESPONDERS (CITY default or a building count; all or none)"
-            )
+            refuse(f"--cases: {part!r} is not CITY:RESPONDERS (CITY default or a building count; all or none)")
         cases.append((city, responders))
     return cases
 
@@ -50,15 +55,16 @@ def main() -> None:
     ap.add_argument("base", help="the earlier commit (any git revision)")
     ap.add_argument("--cases", default="default:none,default:all,20000:all")
     ap.add_argument("--rounds", type=int, default=3, help="rounds of both sides; each side's best counts")
+    ap.error = lambda message: refuse(f"compare_commits.py: {message}")  # one line, not usage and error
     args = ap.parse_args()
     cases = parse_cases(args.cases)
     if args.rounds < 1:
-        raise SystemExit("--rounds: expected an integer of at least 1")
+        refuse("--rounds: expected an integer of at least 1")
     rev = subprocess.run(
         ["git", "-C", str(REPO), "rev-parse", "--verify", args.base + "^{commit}"], capture_output=True, text=True
     )
     if rev.returncode != 0:
-        raise SystemExit(f"base: {args.base!r} is not a commit of {REPO}")
+        refuse(f"base: {args.base!r} is not a commit of {REPO}")
     with tempfile.TemporaryDirectory() as tmp:
         base_tree = Path(tmp) / "base"
         subprocess.run(

@@ -18,10 +18,12 @@ SCRIPT = Path(__file__).resolve().parents[1] / "bench" / "compare_commits.py"
         (["HEAD", "--cases", "default"], "is not CITY:RESPONDERS"),
         (["HEAD", "--cases", "town:all"], "is not CITY:RESPONDERS"),
         (["HEAD", "--rounds", "0"], "at least 1"),
+        (["HEAD", "--rounds", "x"], "invalid int value"),
+        ([], "required: base"),
     ],
 )
-def test_bad_arguments_get_one_line_and_a_nonzero_exit(args, needle) -> None:
+def test_bad_arguments_get_one_line_and_exit_code_2(args, needle) -> None:
     out = subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True, timeout=60)
-    assert out.returncode != 0
+    assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], out.stderr
