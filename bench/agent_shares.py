@@ -10,6 +10,10 @@ save: the kind's own work and the work it makes for others, at the price of a di
 table: a 20,000-building run whose civilians cost next to nothing, divided by the default city
 with every responder.
 
+The last row of each city is another kind of probe: the same run (digest checked) whose route
+questions are answered from a tape of it, so the time saved is exactly what its routing costs
+(searches, kept trees, reading routes off them), the floor any faster router would reach.
+
     python bench/agent_shares.py [--cities default,20000] [--cycles 300] [--repeat 2]
 """
 
@@ -25,6 +29,7 @@ KINDS = {
     "police": ("rescue_des.agents.police", "PoliceForce"),
     "ambulances": ("rescue_des.agents.ambulance", "AmbulanceTeam"),
 }
+FREE_ROUTING = "routing (taped)"  # the same run, every route read off a tape of it: what routing costs
 
 
 def main() -> None:
@@ -34,26 +39,40 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=2, help="runs of each case (the best CPU time counts)")
     args = ap.parse_args()
     cities = [c if c in ("default", "vc2006") else int(c) for c in args.cities.split(",")]
-    print(f"{'city':>8} {'inert':>14} {'run s':>7} {'cpu s':>7} {'score':>8} {'kind costs s':>12} {'share':>6}")
+    print(f"{'city':>8} {'inert':>16} {'run s':>7} {'cpu s':>7} {'score':>8} {'kind costs s':>12} {'share':>6}")
     cpu: dict[tuple[str, str], float] = {}  # (city, kind made inert or "") → best CPU s
     for city in cities:
         if city == "vc2006" and not vc_map_found():
             print("vc2006: skipped (its map folder vc-legacy is not on the map search path)")
             continue
-        for kind, where in [("", None), *KINDS.items()]:
-            m = measure(city, "all", args.cycles, args.repeat, "", inert=[where] if where else [])
+        for kind, where in [("", None), *KINDS.items(), (FREE_ROUTING, None)]:
+            m = measure(
+                city,
+                "all",
+                args.cycles,
+                args.repeat,
+                "",
+                inert=[where] if where else [],
+                free_routing=kind == FREE_ROUTING,
+            )
             cpu[(str(city), kind)] = m["cpu_s"]
             saved = cpu[(str(city), "")] - m["cpu_s"]
             costs = f"{saved:>12.2f} {saved / cpu[(str(city), '')]:>6.0%}" if kind else ""
             print(
-                f"{city!s:>8} {kind or '(none)':>14} {m['run_s']:>7.2f} {m['cpu_s']:>7.2f} {m['score']:>8.2f} {costs}".rstrip(),
+                f"{city!s:>8} {kind or '(none)':>16} {m['run_s']:>7.2f} {m['cpu_s']:>7.2f} {m['score']:>8.2f} {costs}".rstrip(),
                 flush=True,
             )
     if ("default", "") in cpu and ("20000", "") in cpu:
         default = cpu[("default", "")]
         print(
             f"\n20,000 buildings ÷ default, every responder (cpu): {cpu[('20000', '')] / default:.2f}; "
-            f"with the 20,000-building city's civilians inert: {cpu[('20000', 'civilians')] / default:.2f}"
+            f"with the 20,000-building city's civilians inert: {cpu[('20000', 'civilians')] / default:.2f}; "
+            f"with both cities' routing taped: {cpu[('20000', FREE_ROUTING)] / cpu[('default', FREE_ROUTING)]:.2f}"
+        )
+    if ("default", "") in cpu:
+        print(
+            "default, every responder, routing taped ÷ nobody responding (cpu): "
+            f"{cpu[('default', FREE_ROUTING)] / measure('default', 'none', args.cycles, args.repeat, '')['cpu_s']:.2f}"
         )
 
 

@@ -56,18 +56,36 @@ else:
 t0 = time.perf_counter()
 prepared = prepare_city(load_city(scen), scen.police.free_police, seed=scen.map.generate.seed)
 setup = time.perf_counter() - t0
+if spec.get("free_routing"):  # a probe (bench/agent_shares.py): the same run, its routes read off a tape
+    from rescue_des.city.routing import RouteTrees
+    searched, tape = RouteTrees.route, []
+    def taping(self, *question):
+        route = searched(self, *question)
+        tape.append(route)
+        return None if route is None else list(route)
+    RouteTrees.route = taping
+    taped = run(scen, seed=1, cycles=spec["cycles"], responders=spec["responders"], prepared=prepared).digest
+    def replaying(self, *question):
+        route = next(answers)
+        return None if route is None else list(route)
+    RouteTrees.route = replaying
 best = cpu = first = None
 for _ in range(spec["repeat"]):
+    answers = iter(tape) if spec.get("free_routing") else None
     t, c = time.perf_counter(), time.process_time()
     r = run(scen, seed=1, cycles=spec["cycles"], responders=spec["responders"], prepared=prepared)
     wall, used = time.perf_counter() - t, time.process_time() - c
     first = wall if first is None else first
     best = wall if best is None else min(best, wall)
     cpu = used if cpu is None else min(cpu, used)
+    if spec.get("free_routing") and r.digest != taped:
+        sys.exit("the run with its routes read off the tape is not the run that made the tape")
 print(json.dumps({"buildings": prepared.city.n_buildings, "roads": prepared.city.n_roads, "humans": r.humans,
                   "setup_s": setup, "first_s": first, "run_s": best, "cpu_s": cpu, "decisions": r.decisions,
                   "messages": r.messages,
-                  "digest": r.digest, "score": r.score, "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+                  "digest": r.digest, "score": r.score, "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                  "taped_routes": len(tape) if spec.get("free_routing") else 0,
+                  "tape_left": sum(1 for _ in answers) if spec.get("free_routing") else 0}))
 """
 
 
@@ -84,13 +102,24 @@ sys.path.insert(0, os.environ["RESCUE_DES_TREE"])
 
 
 def measure(
-    city, responders: str, cycles: int, repeat: int, kobe: str, civilians: int | None = None, inert=(), tree=None
+    city,
+    responders: str,
+    cycles: int,
+    repeat: int,
+    kobe: str,
+    civilians: int | None = None,
+    inert=(),
+    tree=None,
+    free_routing: bool = False,
 ) -> dict:
     """One case in a process of its own; ``inert``: (module, class) pairs of agent kinds whose
     processes sleep from the start (they are placed, seen, buried and scored, but never act);
-    ``tree``: a checkout whose ``rescue_des`` runs instead of this one (``compare_commits.py``)."""
+    ``tree``: a checkout whose ``rescue_des`` runs instead of this one (``compare_commits.py``);
+    ``free_routing``: the timed runs take every route from a tape of an untimed run of the same
+    case (the same run, digest checked, without the searches: what routing costs)."""
     spec = {"map": city, "responders": responders, "cycles": cycles, "repeat": repeat, "kobe": kobe, "vc2006": VC2006}
     spec["inert"] = [list(pair) for pair in inert]
+    spec["free_routing"] = free_routing
     if civilians:
         spec["civilians"] = civilians
     code, env = CASE, None

@@ -8,9 +8,9 @@ that changed what happens shows there.
 
     python bench/compare_commits.py BASE [--cases default:none,default:all,20000:all] [--rounds 3]
 
-A case is ``CITY:RESPONDERS``: CITY ``default`` (the embedded scenario) or a building count (a
-generated city with the population ``bench/bench_engine.py`` gives it); RESPONDERS ``all`` or
-``none``. The ratios of issue 11 are printed for each side when their cases are there.
+A case is ``CITY:RESPONDERS``: CITY ``default`` (the embedded scenario), ``vc2006`` (the papers'
+Virtual City, when the map search path finds ``vc-legacy``) or a building count (a generated
+city with the population ``bench/bench_engine.py`` gives it); RESPONDERS ``all`` or ``none``. The ratios of issue 11 are printed for each side when their cases are there.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from typing import NoReturn
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "bench"))
-from bench_engine import measure  # noqa: E402  (the benches' one way to run a case)
+from bench_engine import measure, vc_map_found  # noqa: E402  (the benches' one way to run a case)
 
 
 def refuse(message: str) -> NoReturn:
@@ -37,8 +37,10 @@ def parse_cases(text: str) -> list[tuple[str, str]]:
     cases = []
     for part in text.split(","):
         city, _, responders = part.partition(":")
-        if not (city == "default" or city.isdigit()) or responders not in ("all", "none"):
-            refuse(f"--cases: {part!r} is not CITY:RESPONDERS (CITY default or a building count; all or none)")
+        if not (city in ("default", "vc2006") or city.isdigit()) or responders not in ("all", "none"):
+            refuse(f"--cases: {part!r} is not CITY:RESPONDERS (CITY default, vc2006 or a building count; all or none)")
+        if city == "vc2006" and not vc_map_found():
+            refuse("--cases: vc2006: its map folder vc-legacy is not on the map search path (RESCUE_DES_MAPS)")
         cases.append((city, responders))
     return cases
 
@@ -46,8 +48,8 @@ def parse_cases(text: str) -> list[tuple[str, str]]:
 def run_case(tree: Path, city: str, responders: str) -> dict:
     """The best of a few runs on one prepared city (of 2 for 5,000 buildings and more; the first
     run also builds the city's tables)."""
-    big = city != "default" and int(city) >= 5000
-    return measure(city if city == "default" else int(city), responders, 300, 2 if big else 4, "", tree=tree)
+    big = city.isdigit() and int(city) >= 5000
+    return measure(int(city) if city.isdigit() else city, responders, 300, 2 if big else 4, "", tree=tree)
 
 
 def main() -> None:

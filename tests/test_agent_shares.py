@@ -32,3 +32,11 @@ def test_an_inert_kind_never_acts_and_the_rest_of_the_run_goes_on(bench_module) 
     assert no_civilians["messages"] < plain["messages"]  # but nobody shouts for help
     assert len({plain["digest"], no_police["digest"], no_civilians["digest"]}) == 3
     assert plain["humans"] == no_police["humans"] == no_civilians["humans"]  # inert, not removed
+
+
+def test_taped_routing_is_the_same_run_with_every_route_read_off_the_tape(bench_module) -> None:
+    bench_engine, _ = bench_module
+    plain = bench_engine.measure("default", "all", 40, 1, "")
+    taped = bench_engine.measure("default", "all", 40, 2, "", free_routing=True)
+    assert taped["digest"] == plain["digest"]  # the probe checks this too, for every timed run
+    assert taped["taped_routes"] > 100 and taped["tape_left"] == 0  # each question answered, in order
