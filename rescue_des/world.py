@@ -52,13 +52,19 @@ class Humans:
 
     def xy_of(self, h: int, t: float) -> np.ndarray:
         """Where one human is at time t (``xy_at`` for everyone)."""
-        span = max(self.t1[h] - self.t0[h], 1e-9)
-        s = min(max((t - self.t0[h]) / span, 0.0), 1.0)
-        return self.from_xy[h] + (self.to_xy[h] - self.from_xy[h]) * s
+        return np.array(self._xy_of(h, t))
+
+    def _xy_of(self, h: int, t: float) -> tuple[float, float]:
+        """``xy_of`` in Python floats: the same float operations as ``xy_at``'s row, without
+        numpy's overhead on scalars (every move starts with it)."""
+        t0, t1 = float(self.t0[h]), float(self.t1[h])
+        s = min(max((t - t0) / max(t1 - t0, 1e-9), 0.0), 1.0)
+        (fx, fy), (tx, ty) = self.from_xy[h].tolist(), self.to_xy[h].tolist()
+        return fx + (tx - fx) * s, fy + (ty - fy) * s
 
     def start_move(self, h: int, to_xy: np.ndarray, t0: float, t1: float) -> None:
         """Set off at ``t0``: the position at ``t0`` is unchanged (``xy_at`` caches rely on it)."""
-        self.from_xy[h] = self.xy_of(h, t0)
+        self.from_xy[h] = self._xy_of(h, t0)
         self.to_xy[h] = to_xy
         self.t0[h] = t0
         self.t1[h] = t1

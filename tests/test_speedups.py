@@ -20,6 +20,7 @@ from rescue_des.city.routing import RouteTrees, road_graph
 from rescue_des.comms import Comms, Item, Packet, in_earshot
 from rescue_des.engine import Simulation, fire_params_for
 from rescue_des.scenario import Scenario
+from rescue_des.world import Humans
 
 
 def test_shared_trees_give_the_routes_of_a_fresh_dijkstra() -> None:
@@ -303,3 +304,28 @@ def test_routes_answered_from_the_graph_without_blockades_are_shortest_on_the_be
             assert not blocked[got].any()
             assert np.isclose(graph.length[got].sum(), graph.length[plain].sum(), rtol=1e-12, atol=0)
     assert trees.ideal_answers > 0 and trees.misses > 0
+
+
+def test_one_humans_position_is_bit_for_bit_its_row_of_everyones() -> None:
+    """``Humans.xy_of`` (Python floats, at every move's start) must give the bits ``xy_at``
+    (numpy, for everyone) gives: positions feed earshot and the digest."""
+    rng = np.random.default_rng(3)
+    n = 200
+    t0 = rng.random(n) * 50.0
+    t1 = t0 + rng.random(n) * 30.0
+    t1[:20] = t0[:20]  # standing still: a zero span
+    humans = Humans(
+        kind=np.zeros(n, np.int8),
+        building=np.full(n, -1),
+        node=np.zeros(n, np.int64),
+        buried=np.zeros(n),
+        carried_by=np.full(n, -1),
+        from_xy=rng.random((n, 2)) * 3000.0,
+        to_xy=rng.random((n, 2)) * 3000.0,
+        t0=t0,
+        t1=t1,
+    )
+    for t in (0.0, 12.345, 33.3, 61.0, 100.0):
+        everyone = humans.xy_at(t)
+        for h in range(n):
+            assert humans.xy_of(h, t).tobytes() == everyone[h].tobytes(), (h, t)
