@@ -329,3 +329,35 @@ def test_one_humans_position_is_bit_for_bit_its_row_of_everyones() -> None:
         everyone = humans.xy_at(t)
         for h in range(n):
             assert humans.xy_of(h, t).tobytes() == everyone[h].tobytes(), (h, t)
+
+
+def test_goal_directed_searches_give_shortest_routes_on_the_belief() -> None:
+    """Searches toward a target of known open-map distances (the refuges) run on lengths shifted
+    by those distances: each answer must still be a shortest route of the belief that uses no
+    blocked road, unreachable exactly when the plain search finds no route, bounds widened or not."""
+    city = generate_city(CityParams(buildings=600), seed=11)
+    graph = road_graph(city)
+    goals = [0, city.n_nodes // 3, city.n_nodes - 1]
+    distances = graph.distances(goals)
+    trees = RouteTrees(graph, goal_distances={g: distances[i] for i, g in enumerate(goals)})
+    trees.BOUNDED_FROM_NODES, trees.GOAL_FIRST = 0, 0.01  # every search bounded, and tightly
+    rng = np.random.default_rng(2)
+    unreachable = 0
+    for _ in range(300):
+        blocked = rng.random(city.n_roads) < float(rng.choice([0.02, 0.1, 0.35]))
+        source, target = int(rng.integers(city.n_nodes)), int(rng.choice(goals))
+        key = np.flatnonzero(blocked).tobytes()
+        got = trees.route(source, target, key, blocked, lambda b=blocked: graph.masked(b))
+        plain = graph.route(source, target, blocked, matrix=graph.masked(blocked))
+        assert (got is None) == (plain is None)
+        if got is not None:
+            assert not blocked[got].any()
+            assert np.isclose(graph.length[got].sum(), graph.length[plain].sum(), rtol=1e-12, atol=0)
+            nodes = [source]
+            for r in got:  # a connected walk from the source to the target
+                a, b = int(graph.head[r]), int(graph.tail[r])
+                assert nodes[-1] in (a, b)
+                nodes.append(b if nodes[-1] == a else a)
+            assert nodes[-1] == target or source == target
+        unreachable += got is None
+    assert trees.goal_searches > 100 and trees.widened > 0 and unreachable > 0

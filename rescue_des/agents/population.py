@@ -35,7 +35,9 @@ def start_agents(sim) -> None:
     sim.full_matrix = sim.prepared.memo(("full_matrix",), lambda: sim.prepared.graph.matrix(None))
     graph = sim.prepared.graph
     ideal_pred = sim.prepared.memo(("ideal_trees",), lambda: all_ideal_trees(graph, sim.full_matrix))
-    sim.route_trees = RouteTrees(graph, ideal_pred=ideal_pred)
+    # the refuges' distances from every node (what civilians walk toward) direct big maps' searches
+    goals = {int(n): sim.refuge_node_distance[i] for i, n in enumerate(sim.refuge_nodes)}
+    sim.route_trees = RouteTrees(graph, ideal_pred=ideal_pred, goal_distances=goals)
     sim.path_geometry = sim.prepared.memo(("path_geometry",), lambda: feat.path_geometry(sim.prepared))
     kinds = sim.humans.kind
     # human h's belief is row h of one store; only responders keep fire rows

@@ -16,6 +16,12 @@ avoids every road a belief knows blocked, it is a shortest route of that belief 
 roads out cannot shorten a route), so ``RouteTrees`` answers with it. Among routes of equal
 length it may pick another than a search of the belief would (on the reference runs it never
 did); every answer is a shortest route on the belief.
+
+On big maps a search toward a target whose distances on the open map are known (the refuges,
+where civilians walk) is goal-directed (``RouteTrees._goal_search``): the same shortest routes,
+found by settling the nodes off the way by less than the search's bound instead of every node
+within a bound around the source. The same caveat on equal routes holds (on the reference runs
+no route changed).
 """
 
 from __future__ import annotations
@@ -153,7 +159,8 @@ class RouteTrees:
     search of the whole map gives (``RoadGraph.route``; see the module's docstring): only its
     cost changes, about the share of the map within reach. Before a search, the route without
     blockades is tried, when it is at hand (``_unblocked_at_hand``: from ``ideal_pred``, every source's
-    unblocked tree of a small map, or from what was kept under ``IDEAL``).
+    unblocked tree of a small map, or from what was kept under ``IDEAL``). On bounded graphs, a
+    target in ``goal_distances`` gets a goal-directed search instead, whose tree is not kept.
     Least recently used trees go first beyond ``max_bytes``; the routes already read off a
     tree are kept longer (up to ``max_routes``), since the same agent asks the same question
     again and again (a stuck civilian, every cycle).
@@ -168,15 +175,23 @@ class RouteTrees:
 
     ALL_IDEAL_UP_TO_NODES = 1000  # graphs this small get every source's tree without blockades at once
 
+    GOAL_FIRST = 0.3  # a goal-directed search first allows a detour of this share of the open-map route
+
     def __init__(
         self,
         graph: RoadGraph,
         max_bytes: int = 64 * 2**20,
         max_routes: int = 50_000,
         ideal_pred: np.ndarray | None = None,
+        goal_distances: dict[int, np.ndarray] | None = None,
     ) -> None:
         self.graph = graph
         self.ideal_pred = ideal_pred  # (N, N): row s, the tree from s without blockades (``all_ideal_trees``)
+        # target node → its route length from every node on the graph without blockades (the
+        # refuges': what civilians walk toward), for goal-directed searches (``_goal_search``)
+        self.goal_distances = goal_distances or {}
+        self._goal_delta: dict[int, np.ndarray] = {}
+        self._goal_matrix: csr_matrix | None = None
         self.max_trees = max(8, max_bytes // max(1, 4 * graph.n_nodes))
         self.max_routes = max_routes
         self._trees: OrderedDict[tuple[bytes, int], tuple[np.ndarray, float]] = OrderedDict()
@@ -187,6 +202,7 @@ class RouteTrees:
         self.misses = 0
         self.widened = 0
         self.ideal_answers = 0
+        self.goal_searches = 0
 
     def reach(self, source: int, target: int) -> float:
         """The first bound of a search from ``source`` for ``target``."""
@@ -231,6 +247,8 @@ class RouteTrees:
                 return self._keep(question, unblocked)
         self.misses += 1
         limit = self.reach(source, target)
+        if np.isfinite(limit) and target in self.goal_distances:
+            return self._keep(question, self._goal_search(matrix(), source, target, blocked))
         if tree is not None:  # the kept tree stops short of this target: search farther
             limit = max(limit, tree[1] * self.WIDEN)
         tree = self._search(matrix(), source, target, limit)
@@ -261,6 +279,48 @@ class RouteTrees:
             return kept
         tree = self._trees.get((self.IDEAL, source))
         return self._read(tree[0], source, target, None) if _covers(tree, target) else False
+
+    def _goal_search(self, m: csr_matrix, source: int, target: int, blocked: np.ndarray | None) -> list[int] | None:
+        """The route to a target whose open-map distances ``h`` are known, by Dijkstra on the
+        lengths ``w(u, v) + h(v) - h(u)`` (A* with an exact lower bound: blockades only
+        lengthen routes). Those lengths add up, along any route from the source, to its length
+        less ``h(source)``, so the shortest routes are the same, and the search settles only the
+        nodes whose detour is within its bound: on a grid, the rectangle between the two ends
+        instead of a disc around the source. Bounds: ``GOAL_FIRST`` of ``h(source)`` (at least
+        the first bound's minimum), ``WIDEN`` times that, then none; a closed pocket ends it.
+        The tree serves this target only, so it is not kept (the route is)."""
+        h = self.goal_distances[target]
+        if not np.isfinite(h[source]):  # cut off on the open map: on the belief's too
+            return None
+        if self._goal_matrix is None:
+            base = self.graph._base
+            self._goal_matrix = csr_matrix((base.data.copy(), base.indices, base.indptr), shape=base.shape)
+            self._goal_matrix.has_sorted_indices = True
+        reduced = self._goal_matrix
+        np.add(m.data, self._delta(target, h), out=reduced.data)
+        np.maximum(reduced.data, 0.0, out=reduced.data)  # rounding: an exact bound's lengths are ≥ 0
+        self.goal_searches += 1
+        first = max(self.GOAL_FIRST * float(h[source]), self._min_reach)
+        for bound in (first, first * self.WIDEN, np.inf):
+            dist, pred = dijkstra(reduced, directed=True, indices=source, return_predecessors=True, limit=bound)
+            if pred[target] >= 0 or bound == np.inf or not has_frontier(reduced, np.isfinite(dist)):
+                return self._read(pred, source, target, blocked)
+            self.widened += 1
+        raise AssertionError("unreachable: the last bound is infinite")
+
+    def _delta(self, target: int, h: np.ndarray) -> np.ndarray:
+        """``h(v) - h(u)`` for every entry (u, v) of the graph's matrix (∞ where the target is
+        out of reach of both ends), kept per target."""
+        delta = self._goal_delta.get(target)
+        if delta is None:
+            base = self.graph._base
+            rows = np.repeat(np.arange(self.graph.n_nodes), np.diff(base.indptr))
+            hu, hv = h[rows], h[base.indices]
+            delta = np.full(len(hv), np.inf)
+            ok = np.isfinite(hu) & np.isfinite(hv)
+            delta[ok] = hv[ok] - hu[ok]
+            self._goal_delta[target] = delta
+        return delta
 
     def _search(self, m: csr_matrix, source: int, target: int, limit: float) -> tuple[np.ndarray, float]:
         """(predecessors, bound) of a search that reached ``target`` or all it can reach (the
