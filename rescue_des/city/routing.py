@@ -71,19 +71,29 @@ class RoadGraph:
                 entries[r] = (pos[(a, b)], pos[(b, a)])
         object.__setattr__(self, "_entries", entries)
 
-    def masked(self, blocked: np.ndarray, out: csr_matrix | None = None) -> csr_matrix:
-        """The base graph with blocked roads at infinite length: a copy of the data, no rebuild.
-
-        ``out`` (a matrix from an earlier call) is reused in place."""
+    def masked_data(self, blocked: np.ndarray | None, shift: np.ndarray | None = None) -> np.ndarray:
+        """The base matrix's entries with blocked roads at infinite length, each entry plus
+        ``shift`` (aligned with the entries) when given: a new array."""
         base = self._base
-        data = base.data.copy()
+        data = base.data.copy() if shift is None else base.data + shift
+        if blocked is None:
+            return data
         bad = self._entries[np.flatnonzero(blocked)]
         bad = bad[bad[:, 0] >= 0].ravel()
         data[bad] = np.inf
         for (a, b), roads in self._parallel.items():
             if blocked[roads].any():
                 open_len = [self.length[r] for r in roads if not blocked[r]]
-                data[self._pos[(a, b)]] = max(min(open_len), 1e-6) if open_len else np.inf
+                at = self._pos[(a, b)]
+                data[at] = (max(min(open_len), 1e-6) if open_len else np.inf) + (0.0 if shift is None else shift[at])
+        return data
+
+    def masked(self, blocked: np.ndarray, out: csr_matrix | None = None) -> csr_matrix:
+        """The base graph with blocked roads at infinite length: a copy of the data, no rebuild.
+
+        ``out`` (a matrix from an earlier call) is reused in place."""
+        base = self._base
+        data = self.masked_data(blocked)
         if out is None:
             out = csr_matrix((data, base.indices.copy(), base.indptr.copy()), shape=base.shape)
             out.has_sorted_indices = True
@@ -248,7 +258,7 @@ class RouteTrees:
         self.misses += 1
         limit = self.reach(source, target)
         if np.isfinite(limit) and target in self.goal_distances:
-            return self._keep(question, self._goal_search(matrix(), source, target, blocked))
+            return self._keep(question, self._goal_search(source, target, blocked))
         if tree is not None:  # the kept tree stops short of this target: search farther
             limit = max(limit, tree[1] * self.WIDEN)
         tree = self._search(matrix(), source, target, limit)
@@ -280,7 +290,7 @@ class RouteTrees:
         tree = self._trees.get((self.IDEAL, source))
         return self._read(tree[0], source, target, None) if _covers(tree, target) else False
 
-    def _goal_search(self, m: csr_matrix, source: int, target: int, blocked: np.ndarray | None) -> list[int] | None:
+    def _goal_search(self, source: int, target: int, blocked: np.ndarray | None) -> list[int] | None:
         """The route to a target whose open-map distances ``h`` are known, by Dijkstra on the
         lengths ``w(u, v) + h(v) - h(u)`` (A* with an exact lower bound: blockades only
         lengthen routes). Those lengths add up, along any route from the source, to its length
@@ -292,13 +302,13 @@ class RouteTrees:
         h = self.goal_distances[target]
         if not np.isfinite(h[source]):  # cut off on the open map: on the belief's too
             return None
+        base = self.graph._base
+        data = np.maximum(self.graph.masked_data(blocked, self._delta(target, h)), 0.0)  # ≥ 0 but for rounding
         if self._goal_matrix is None:
-            base = self.graph._base
-            self._goal_matrix = csr_matrix((base.data.copy(), base.indices, base.indptr), shape=base.shape)
+            self._goal_matrix = csr_matrix((data, base.indices, base.indptr), shape=base.shape)
             self._goal_matrix.has_sorted_indices = True
         reduced = self._goal_matrix
-        np.add(m.data, self._delta(target, h), out=reduced.data)
-        np.maximum(reduced.data, 0.0, out=reduced.data)  # rounding: an exact bound's lengths are ≥ 0
+        reduced.data[:] = data
         self.goal_searches += 1
         first = max(self.GOAL_FIRST * float(h[source]), self._min_reach)
         for bound in (first, first * self.WIDEN, np.inf):
