@@ -296,14 +296,20 @@ def test_routes_answered_from_the_graph_without_blockades_are_shortest_on_the_be
     for _ in range(300):
         blocked = rng.random(city.n_roads) < float(rng.choice([0.01, 0.05, 0.3]))
         source, target = (int(x) for x in rng.integers(city.n_nodes, size=2))
-        key = np.flatnonzero(blocked).tobytes()
-        got = trees.route(source, target, key, blocked, lambda b=blocked: graph.masked(b))
-        plain = graph.route(source, target, blocked, matrix=graph.masked(blocked))
-        assert (got is None) == (plain is None)
-        if got is not None:
-            assert not blocked[got].any()
-            assert np.isclose(graph.length[got].sum(), graph.length[plain].sum(), rtol=1e-12, atol=0)
+        _shortest_on_the_belief(trees, graph, source, target, blocked)
     assert trees.ideal_answers > 0 and trees.misses > 0
+
+
+def _shortest_on_the_belief(trees: RouteTrees, graph, source: int, target: int, blocked: np.ndarray):
+    """``trees``' answer, checked against a plain search of the belief's graph: unreachable
+    alike, else a route as long that uses no blocked road (equal routes may be told apart)."""
+    got = trees.route(source, target, np.flatnonzero(blocked).tobytes(), blocked, lambda: graph.masked(blocked))
+    plain = graph.route(source, target, blocked, matrix=graph.masked(blocked))
+    assert (got is None) == (plain is None)
+    if got is not None:
+        assert not blocked[got].any()
+        assert np.isclose(graph.length[got].sum(), graph.length[plain].sum(), rtol=1e-12, atol=0)
+    return got
 
 
 def test_one_humans_position_is_bit_for_bit_its_row_of_everyones() -> None:
@@ -346,13 +352,8 @@ def test_goal_directed_searches_give_shortest_routes_on_the_belief() -> None:
     for _ in range(300):
         blocked = rng.random(city.n_roads) < float(rng.choice([0.02, 0.1, 0.35]))
         source, target = int(rng.integers(city.n_nodes)), int(rng.choice(goals))
-        key = np.flatnonzero(blocked).tobytes()
-        got = trees.route(source, target, key, blocked, lambda b=blocked: graph.masked(b))
-        plain = graph.route(source, target, blocked, matrix=graph.masked(blocked))
-        assert (got is None) == (plain is None)
+        got = _shortest_on_the_belief(trees, graph, source, target, blocked)
         if got is not None:
-            assert not blocked[got].any()
-            assert np.isclose(graph.length[got].sum(), graph.length[plain].sum(), rtol=1e-12, atol=0)
             nodes = [source]
             for r in got:  # a connected walk from the source to the target
                 a, b = int(graph.head[r]), int(graph.tail[r])
