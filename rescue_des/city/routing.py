@@ -71,11 +71,19 @@ class RoadGraph:
                 entries[r] = (pos[(a, b)], pos[(b, a)])
         object.__setattr__(self, "_entries", entries)
 
-    def masked_data(self, blocked: np.ndarray | None, shift: np.ndarray | None = None) -> np.ndarray:
+    def masked_data(
+        self, blocked: np.ndarray | None, shift: np.ndarray | None = None, out: np.ndarray | None = None
+    ) -> np.ndarray:
         """The base matrix's entries with blocked roads at infinite length, each entry plus
-        ``shift`` (aligned with the entries) when given: a new array."""
+        ``shift`` (aligned with the entries) when given: into ``out`` (overwritten), else a new array."""
         base = self._base
-        data = base.data.copy() if shift is None else base.data + shift
+        if shift is not None:
+            data = np.add(base.data, shift, out=out)
+        elif out is not None:
+            out[:] = base.data
+            data = out
+        else:
+            data = base.data.copy()
         if blocked is None:
             return data
         bad = self._entries[np.flatnonzero(blocked)]
@@ -93,12 +101,11 @@ class RoadGraph:
 
         ``out`` (a matrix from an earlier call) is reused in place."""
         base = self._base
-        data = self.masked_data(blocked)
-        if out is None:
-            out = csr_matrix((data, base.indices.copy(), base.indptr.copy()), shape=base.shape)
-            out.has_sorted_indices = True
-        else:
-            out.data[:] = data
+        if out is not None:
+            self.masked_data(blocked, out=out.data)
+            return out
+        out = csr_matrix((self.masked_data(blocked), base.indices.copy(), base.indptr.copy()), shape=base.shape)
+        out.has_sorted_indices = True
         return out
 
     def matrix(self, blocked: np.ndarray | None = None) -> csr_matrix:
@@ -302,13 +309,13 @@ class RouteTrees:
         h = self.goal_distances[target]
         if not np.isfinite(h[source]):  # cut off on the open map: on the belief's too
             return None
-        base = self.graph._base
-        data = np.maximum(self.graph.masked_data(blocked, self._delta(target, h)), 0.0)  # ≥ 0 but for rounding
         if self._goal_matrix is None:
-            self._goal_matrix = csr_matrix((data, base.indices, base.indptr), shape=base.shape)
+            base = self.graph._base
+            self._goal_matrix = csr_matrix((base.data.copy(), base.indices, base.indptr), shape=base.shape)
             self._goal_matrix.has_sorted_indices = True
         reduced = self._goal_matrix
-        reduced.data[:] = data
+        self.graph.masked_data(blocked, self._delta(target, h), out=reduced.data)
+        np.maximum(reduced.data, 0.0, out=reduced.data)  # ≥ 0 but for rounding
         self.goal_searches += 1
         first = max(self.GOAL_FIRST * float(h[source]), self._min_reach)
         for bound in (first, first * self.WIDEN, np.inf):
