@@ -362,3 +362,30 @@ def test_goal_directed_searches_give_shortest_routes_on_the_belief() -> None:
             assert nodes[-1] == target or source == target
         unreachable += got is None
     assert trees.goal_searches > 100 and trees.widened > 0 and unreachable > 0
+
+
+def test_answers_kept_from_other_blocked_sets_are_shortest_on_the_belief() -> None:
+    """Questions asked again with more, fewer or other roads blocked (a belief that learns and
+    doubts blockades) may be answered from an earlier search: a route found with fewer roads
+    blocked that avoids the new ones, an earlier "out of reach" with fewer blocked, or a closed
+    pocket whose every road out is still blocked. Each answer must be what a plain search gives:
+    unreachable alike, else a route as long that uses no blocked road."""
+    city = generate_city(CityParams(buildings=300), seed=7)
+    graph = road_graph(city)
+    trees = RouteTrees(graph)
+    rng = np.random.default_rng(2)
+    sources = rng.integers(city.n_nodes, size=4).tolist()
+    targets = rng.integers(city.n_nodes, size=12).tolist()
+    blocked = {s: np.zeros(city.n_roads, bool) for s in sources}
+    for _ in range(1500):
+        source, target = int(rng.choice(sources)), int(rng.choice(targets))
+        b = blocked[source]
+        step = rng.random()
+        if step < 0.5:  # it learns of blockades
+            b |= rng.random(city.n_roads) < 0.03
+        elif step < 0.8:  # it doubts some
+            b &= rng.random(city.n_roads) < 0.7
+        else:  # it starts afresh
+            b[:] = rng.random(city.n_roads) < float(rng.choice([0.05, 0.2, 0.4]))
+        _shortest_on_the_belief(trees, graph, source, target, b)
+    assert trees.pocket_answers > 20 and trees.known_answers - trees.pocket_answers > 20 and trees.misses > 20

@@ -181,6 +181,14 @@ class RouteTrees:
     Least recently used trees go first beyond ``max_bytes``; the routes already read off a
     tree are kept longer (up to ``max_routes``), since the same agent asks the same question
     again and again (a stuck civilian, every cycle).
+
+    A searched answer also holds for other blocked sets, which ``_known_answer`` tries before a
+    search: a route found with the blocked set *S'* is a shortest route for any *S* ⊇ *S'* that
+    it avoids, and a target out of reach with *S'* is out of reach with *S* (the same argument
+    as for the graph without blockades, which is *S'* = ∅). And a search that finds no route
+    has reached a closed pocket: every road out of it was blocked. While all those roads stay
+    blocked, nothing beyond the pocket can be reached from its source, whatever else changed
+    (a locked agent that learns of a blockade far away asks again, in the same pocket).
     """
 
     BOUNDED_FROM_NODES = 3000  # smaller graphs are searched whole: a search's fixed cost dominates there
@@ -193,6 +201,8 @@ class RouteTrees:
     ALL_IDEAL_UP_TO_NODES = 1000  # graphs this small get every source's tree without blockades at once
 
     GOAL_FIRST = 0.3  # a goal-directed search first allows a detour of this share of the open-map route
+
+    KNOWN_PER_QUESTION = 4  # searched answers kept per (source, target), and pockets per source, newest first
 
     def __init__(
         self,
@@ -215,8 +225,16 @@ class RouteTrees:
         self._routes: OrderedDict[tuple[bytes, int, int], list[int] | None] = OrderedDict()
         open_roads = graph.length[graph.head != graph.tail]
         self._min_reach = self.REACH_ROADS * float(np.median(open_roads)) if len(open_roads) else 0.0
+        # (source, target) → [(the blocked roads, the route or None)] of its latest searches
+        self._answers: OrderedDict[tuple[int, int], list[tuple[np.ndarray, list[int] | None]]] = OrderedDict()
+        # source → [(which nodes a closed pocket around it holds, the blocked roads out of it)]
+        self._pockets: OrderedDict[int, list[tuple[np.ndarray, np.ndarray]]] = OrderedDict()
+        self.max_questions = max(1, max_routes // 5)  # keys of ``_answers``
+        self.max_pocket_sources = max(8, max_bytes // 4 // self.KNOWN_PER_QUESTION // max(1, graph.n_nodes))
         self.hits = 0
         self.misses = 0
+        self.known_answers = 0  # answered by ``_known_answer`` ...
+        self.pocket_answers = 0  # ... of which by a closed pocket
         self.widened = 0
         self.ideal_answers = 0
         self.goal_searches = 0
@@ -262,18 +280,55 @@ class RouteTrees:
             if unblocked is None or (unblocked is not False and not blocked[unblocked].any()):
                 self.ideal_answers += 1
                 return self._keep(question, unblocked)
+            known = self._known_answer(source, target, blocked)
+            if known is not False:
+                self.known_answers += 1
+                return self._keep(question, known)
         self.misses += 1
         limit = self.reach(source, target)
         if np.isfinite(limit) and target in self.goal_distances:
-            return self._keep(question, self._goal_search(source, target, blocked))
-        if tree is not None:  # the kept tree stops short of this target: search farther
-            limit = max(limit, tree[1] * self.WIDEN)
-        tree = self._search(matrix(), source, target, limit)
-        self._trees[(key, source)] = tree
-        self._trees.move_to_end((key, source))
-        if len(self._trees) > self.max_trees:
-            self._trees.popitem(last=False)
-        return self._keep(question, self._read(tree[0], source, target, blocked))
+            route = self._goal_search(source, target, blocked)
+        else:
+            if tree is not None:  # the kept tree stops short of this target: search farther
+                limit = max(limit, tree[1] * self.WIDEN)
+            tree = self._search(matrix(), source, target, limit)
+            self._trees[(key, source)] = tree
+            self._trees.move_to_end((key, source))
+            if len(self._trees) > self.max_trees:
+                self._trees.popitem(last=False)
+            route = self._read(tree[0], source, target, blocked)
+            if route is None:  # a search that falls short of its target is complete
+                self._remember_pocket(source, tree[0])
+        if blocked is not None:
+            self._remember(self._answers, (source, target), (np.flatnonzero(blocked), route), self.max_questions)
+        return self._keep(question, route)
+
+    def _known_answer(self, source: int, target: int, blocked: np.ndarray) -> list[int] | bool | None:
+        """An answer that holds for ``blocked`` without a search (see the class docstring): the
+        route or None, False when none is known."""
+        for inside, exits in self._pockets.get(source, ()):
+            if not inside[target] and blocked[exits].all():
+                self.pocket_answers += 1
+                return None
+        for known_blocked, route in self._answers.get((source, target), ()):
+            if blocked[known_blocked].all() and (route is None or not blocked[route].any()):
+                return None if route is None else list(route)
+        return False
+
+    def _remember_pocket(self, source: int, pred: np.ndarray) -> None:
+        """Keep the closed pocket a complete search from ``source`` reached (``pred``: its tree)."""
+        inside = pred >= 0
+        inside[source] = True
+        exits = np.flatnonzero(inside[self.graph.head] != inside[self.graph.tail])
+        self._remember(self._pockets, source, (inside, exits), self.max_pocket_sources)
+
+    def _remember(self, memory: OrderedDict, key, entry, max_keys: int) -> None:
+        """Put ``entry`` first under ``key``, keeping ``KNOWN_PER_QUESTION`` entries a key and
+        ``max_keys`` keys (least recently added first out)."""
+        entries = memory.pop(key, [])
+        memory[key] = [entry, *entries[: self.KNOWN_PER_QUESTION - 1]]
+        if len(memory) > max_keys:
+            memory.popitem(last=False)
 
     def _read(self, pred: np.ndarray, source: int, target: int, blocked: np.ndarray | None) -> list[int] | None:
         """The route to ``target`` off a tree of predecessors, None when the tree does not reach it."""
@@ -320,8 +375,11 @@ class RouteTrees:
         first = max(self.GOAL_FIRST * float(h[source]), self._min_reach)
         for bound in (first, first * self.WIDEN, np.inf):
             dist, pred = dijkstra(reduced, directed=True, indices=source, return_predecessors=True, limit=bound)
-            if pred[target] >= 0 or bound == np.inf or not has_frontier(reduced, np.isfinite(dist)):
+            if pred[target] >= 0:
                 return self._read(pred, source, target, blocked)
+            if bound == np.inf or not has_frontier(reduced, np.isfinite(dist)):
+                self._remember_pocket(source, pred)
+                return None
             self.widened += 1
         raise AssertionError("unreachable: the last bound is infinite")
 
