@@ -29,6 +29,19 @@ from tests.conftest import make_tiny_city
 NONE = np.zeros(0, np.int64)
 
 
+def spy_voice(sim: Simulation) -> list[tuple[int, int, str]]:
+    """(cycle, sender, topic) of every item said aloud from now on."""
+    said: list[tuple[int, int, str]] = []
+    voice = sim.comms.voice
+
+    def spy(sender, items, topic="report"):
+        said.extend((sim.cycle, sender, it.topic) for it in items)
+        return voice(sender, items, topic)
+
+    sim.comms.voice = spy
+    return said
+
+
 def tiny(
     *,
     civilians=NONE,
@@ -496,20 +509,13 @@ def test_a_locked_civilian_says_unlocked_when_it_walks_again() -> None:
     says "unlocked" (it never did, so the police went on counting it where it had been)."""
     prepared = tiny(civilians=[0], blocked=(0, 1))  # both roads out of node 0
     sim = Simulation(calm(), seed=1, cycles=50, prepared=prepared, police="none")
-    said: list[tuple[int, str]] = []
-    voice = sim.comms.voice
-
-    def spy(sender, items, topic="report"):
-        said.extend((sim.cycle, it.topic) for it in items)
-        return voice(sender, items, topic)
-
-    sim.comms.voice = spy
+    said = spy_voice(sim)
     sim.env.run(until=10.5 * sim.dt)
-    assert any(t == "locked" for _, t in said) and not any(t == "unlocked" for _, t in said)
+    assert any(t == "locked" for _, _, t in said) and not any(t == "unlocked" for _, _, t in said)
     sim.roads.clear(0, 1e9)
     sim.roads_changed()
     sim.run()
-    topics = [t for _, t in said]
+    topics = [t for _, _, t in said]
     assert "unlocked" in topics and topics.index("unlocked") > topics.index("locked")
     assert sim.humans.building[0] in prepared.city.refuges
 

@@ -6,20 +6,7 @@ from __future__ import annotations
 
 from rescue_des.agents.civilian import DOUBT_AFTER_CYCLES, SHOUT_EVERY
 from rescue_des.engine import Simulation
-from tests.test_agents import calm, tiny
-
-
-def _spy_voice(sim: Simulation) -> list[tuple[int, int, str]]:
-    """(cycle, sender, topic) of every item said aloud from now on."""
-    said: list[tuple[int, int, str]] = []
-    voice = sim.comms.voice
-
-    def spy(sender, items, topic="report"):
-        said.extend((sim.cycle, sender, it.topic) for it in items)
-        return voice(sender, items, topic)
-
-    sim.comms.voice = spy
-    return said
+from tests.test_agents import calm, spy_voice, tiny
 
 
 def test_a_buried_civilian_calls_on_its_own_cycles_and_gets_up_the_cycle_it_is_freed() -> None:
@@ -27,7 +14,7 @@ def test_a_buried_civilian_calls_on_its_own_cycles_and_gets_up_the_cycle_it_is_f
     sim = Simulation(calm(), seed=1, cycles=60, prepared=prepared, police="none")
     sim.env.run(until=1.5 * sim.dt)  # after the earthquake (intensity 0: nobody buried)
     sim.humans.buried[:3] = 40.0
-    said = _spy_voice(sim)
+    said = spy_voice(sim)
     sim.env.run(until=20.5 * sim.dt)
     start = sim.scenario.run.agents_start_cycle
     for k, h in enumerate(range(3)):
@@ -43,7 +30,7 @@ def test_a_buried_civilian_calls_on_its_own_cycles_and_gets_up_the_cycle_it_is_f
 def test_a_locked_civilian_says_so_every_cycle_and_walks_on_once_it_tries_the_opened_road() -> None:
     prepared = tiny(civilians=[0], blocked=(0, 1))  # both roads out of node 0
     sim = Simulation(calm(), seed=1, cycles=60, prepared=prepared, police="none")
-    said = _spy_voice(sim)
+    said = spy_voice(sim)
     sim.env.run(until=15.5 * sim.dt)
     locked = [c for c, _, topic in said if topic == "locked"]
     assert locked and locked == list(range(locked[0], 16))  # once every cycle, none skipped
