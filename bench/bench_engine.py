@@ -14,10 +14,15 @@ prepared city, so every case is measured alike: the first run on a prepared city
 the tables it keeps for the next (fire view factors, sight, refuge distances; ``first s``). The cost-growth line gives the time per human-cycle of every run with responders: flat means
 the agents' cost grows with their number only, not with the map.
 
+``--rounds N`` runs the whole list of cases N times over, in turn, and each case keeps its best
+round (least CPU time; its peak is the largest of its rounds): a shared machine's speed drifts
+by a fifth from one hour to the next, and interleaved rounds spread that drift over every case
+alike, so the ratios move less than with more repeats of each case in a row.
+
 Kobe (``--kobe``) and the papers' Virtual City (``scenarios/vc2006.toml``, where the map search
 path finds ``vc-legacy``) run with and without responders when their maps are there.
 
-    python bench/bench_engine.py [--cycles 300] [--repeat 3] [--big] [--physics] [--kobe DIR]
+    python bench/bench_engine.py [--cycles 300] [--repeat 3] [--rounds 1] [--big] [--physics] [--kobe DIR]
 """
 
 from __future__ import annotations
@@ -132,6 +137,16 @@ def measure(
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def keep_best(results: dict, key, m: dict) -> dict:
+    """Keep the round of least CPU time for ``key``, with the largest peak of its rounds."""
+    best = results.get(key)
+    peak = max(m["peak_mb"], best["peak_mb"]) if best else m["peak_mb"]
+    if best is None or m["cpu_s"] < best["cpu_s"]:
+        best = m
+    results[key] = {**best, "peak_mb": peak}
+    return results[key]
+
+
 def vc_map_found() -> bool:
     from rescue_des.scenario import load_scenario
 
@@ -142,10 +157,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--cycles", type=int, default=300)
     ap.add_argument("--repeat", type=int, default=3, help="runs of each small case (the best counts)")
+    ap.add_argument("--rounds", type=int, default=1, help="times over the whole list of cases, interleaved")
     ap.add_argument("--big", action="store_true", help="add the 50,000-building city with ~3,000 humans")
     ap.add_argument("--physics", action="store_true", help="add 1,000/5,000/20,000 buildings with nobody responding")
     ap.add_argument("--kobe", default=str(Path(__file__).resolve().parents[2] / "shared" / "maps" / "kobe-legacy"))
     args = ap.parse_args()
+    if args.rounds < 1 or args.repeat < 1:
+        ap.error("--rounds and --repeat: expected 1 or more")
     # (label, city, responders, repeat, civilians)
     cases: list[tuple[str, object, str, int, int | None]] = [
         ("default", "default", "none", args.repeat, None),
@@ -167,9 +185,15 @@ def main() -> None:
         f"{'cpu s':>7} {'cycles/s':>9} {'µs/cyc/bldg':>11} {'µs/human-cyc':>12} {'messages/s':>10} {'peak MB':>8}"
     )
     results: dict[tuple[str, str], dict] = {}
+    for _ in range(args.rounds - 1):  # the earlier rounds; the last one prints
+        for label, city, responders, repeat, civilians in cases:
+            keep_best(
+                results, (label, responders), measure(city, responders, args.cycles, repeat, args.kobe, civilians)
+            )
     for label, city, responders, repeat, civilians in cases:
-        m = measure(city, responders, args.cycles, repeat, args.kobe, civilians)
-        results[(label, responders)] = m
+        m = keep_best(
+            results, (label, responders), measure(city, responders, args.cycles, repeat, args.kobe, civilians)
+        )
         per_cycle = m["run_s"] / args.cycles
         print(
             f"{label:>8} {responders:>5} {m['buildings']:>9} {m['roads']:>6} {m['humans']:>6} {m['setup_s']:>8.2f} "

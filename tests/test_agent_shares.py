@@ -40,3 +40,13 @@ def test_taped_routing_is_the_same_run_with_every_route_read_off_the_tape(bench_
     taped = bench_engine.measure("default", "all", 40, 2, "", free_routing=True)
     assert taped["digest"] == plain["digest"]  # the probe checks this too, for every timed run
     assert taped["taped_routes"] > 100 and taped["tape_left"] == 0  # each question answered, in order
+
+
+def test_interleaved_rounds_keep_each_case_s_fastest_round_and_its_largest_peak(bench_module) -> None:
+    bench_engine, _ = bench_module
+    results: dict = {}
+    for cpu, peak in ((2.0, 100.0), (1.5, 90.0), (1.8, 120.0)):
+        kept = bench_engine.keep_best(results, ("default", "all"), {"cpu_s": cpu, "run_s": cpu + 0.1, "peak_mb": peak})
+    assert kept == results[("default", "all")] == {"cpu_s": 1.5, "run_s": 1.6, "peak_mb": 120.0}
+    bench_engine.keep_best(results, ("default", "none"), {"cpu_s": 0.2, "run_s": 0.2, "peak_mb": 50.0})
+    assert results[("default", "none")]["cpu_s"] == 0.2 and results[("default", "all")]["cpu_s"] == 1.5
