@@ -22,6 +22,11 @@ where civilians walk) is goal-directed (``RouteTrees._goal_search``): the same s
 found by settling the nodes off the way by less than the search's bound instead of every node
 within a bound around the source. The same caveat on equal routes holds (on the reference runs
 no route changed).
+
+An answer found on one belief also serves others (``RouteTrees._known_answer``): a route for
+every belief that blocks at least the same roads and none of its own, "out of reach" for every
+belief that blocks at least the same, and "out of reach" beyond a closed pocket while every
+road out of it stays blocked. The same caveat again; again no reference run's route changed.
 """
 
 from __future__ import annotations
