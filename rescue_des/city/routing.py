@@ -238,7 +238,7 @@ class RouteTrees:
         self.max_pocket_sources = max(8, max_bytes // 4 // self.KNOWN_PER_QUESTION // max(1, graph.n_nodes))
         self.hits = 0
         self.misses = 0
-        self.known_answers = 0  # answered by ``_known_answer`` ...
+        self.known_answers = 0  # answered from earlier searches (``_known_answer``) ...
         self.pocket_answers = 0  # ... of which by a closed pocket
         self.widened = 0
         self.ideal_answers = 0
@@ -278,16 +278,8 @@ class RouteTrees:
             self._trees.move_to_end((key, source))
             return self._keep(question, self._read(tree[0], source, target, blocked))
         if blocked is not None and key != self.IDEAL:
-            unblocked = self._unblocked_at_hand(source, target)
-            # leaving roads out cannot make a route shorter: a shortest route of the graph without
-            # blockades that avoids every blocked road is a shortest route here, and a target that
-            # graph cannot reach is out of reach here too
-            if unblocked is None or (unblocked is not False and not blocked[unblocked].any()):
-                self.ideal_answers += 1
-                return self._keep(question, unblocked)
             known = self._known_answer(source, target, blocked)
             if known is not False:
-                self.known_answers += 1
                 return self._keep(question, known)
         self.misses += 1
         limit = self.reach(source, target)
@@ -310,13 +302,21 @@ class RouteTrees:
 
     def _known_answer(self, source: int, target: int, blocked: np.ndarray) -> list[int] | bool | None:
         """An answer that holds for ``blocked`` without a search (see the class docstring): the
-        route or None, False when none is known."""
+        route or None, False when none is known. Leaving roads out cannot make a route shorter,
+        so an answer found with fewer roads blocked holds when its route avoids the others: first
+        the open map's (``_unblocked_at_hand``), then a closed pocket's, then earlier searches'."""
+        unblocked = self._unblocked_at_hand(source, target)
+        if unblocked is None or (unblocked is not False and not blocked[unblocked].any()):
+            self.ideal_answers += 1
+            return unblocked
         for inside, exits in self._pockets.get(source, ()):
             if not inside[target] and blocked[exits].all():
+                self.known_answers += 1
                 self.pocket_answers += 1
                 return None
         for known_blocked, route in self._answers.get((source, target), ()):
             if blocked[known_blocked].all() and (route is None or not blocked[route].any()):
+                self.known_answers += 1
                 return None if route is None else list(route)
         return False
 
