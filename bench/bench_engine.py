@@ -33,6 +33,7 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import NoReturn
 
 CASE = r"""
 import json, resource, sys, time
@@ -137,6 +138,12 @@ def measure(
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def refuse(message: str) -> NoReturn:
+    """A bad argument: one line on stderr and exit code 2, before any run."""
+    print(message, file=sys.stderr)
+    raise SystemExit(2)
+
+
 def keep_best(results: dict, key, m: dict) -> dict:
     """Keep the round of least CPU time for ``key``, with the largest peak of its rounds."""
     best = results.get(key)
@@ -161,9 +168,10 @@ def main() -> None:
     ap.add_argument("--big", action="store_true", help="add the 50,000-building city with ~3,000 humans")
     ap.add_argument("--physics", action="store_true", help="add 1,000/5,000/20,000 buildings with nobody responding")
     ap.add_argument("--kobe", default=str(Path(__file__).resolve().parents[2] / "shared" / "maps" / "kobe-legacy"))
+    ap.error = lambda message: refuse(f"bench_engine.py: {message}")  # one line, not usage and error
     args = ap.parse_args()
     if args.rounds < 1 or args.repeat < 1:
-        ap.error("--rounds and --repeat: expected 1 or more")
+        refuse("--rounds and --repeat: expected an integer of at least 1")
     # (label, city, responders, repeat, civilians)
     cases: list[tuple[str, object, str, int, int | None]] = [
         ("default", "default", "none", args.repeat, None),

@@ -21,17 +21,10 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
-from typing import NoReturn
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "bench"))
-from bench_engine import measure, vc_map_found  # noqa: E402  (the benches' one way to run a case)
-
-
-def refuse(message: str) -> NoReturn:
-    """A bad argument: one line on stderr and exit code 2, before any run."""
-    print(message, file=sys.stderr)
-    raise SystemExit(2)
+from bench_engine import measure, refuse, vc_map_found  # noqa: E402  (the benches' one way to run a case)
 
 
 def parse_cases(text: str) -> list[tuple[str, str]]:

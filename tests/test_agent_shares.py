@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import subprocess
 import sys
 from pathlib import Path
 
@@ -50,3 +51,16 @@ def test_interleaved_rounds_keep_each_case_s_fastest_round_and_its_largest_peak(
     assert kept == results[("default", "all")] == {"cpu_s": 1.5, "run_s": 1.6, "peak_mb": 120.0}
     bench_engine.keep_best(results, ("default", "none"), {"cpu_s": 0.2, "run_s": 0.2, "peak_mb": 50.0})
     assert results[("default", "none")]["cpu_s"] == 0.2 and results[("default", "all")]["cpu_s"] == 1.5
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [(["--rounds", "0"], "at least 1"), (["--repeat", "0"], "at least 1"), (["--rounds", "x"], "invalid int value")],
+)
+def test_bench_engine_refuses_bad_arguments_in_one_line_with_exit_code_2(args, needle) -> None:
+    out = subprocess.run(
+        [sys.executable, str(BENCH / "bench_engine.py"), *args], capture_output=True, text=True, timeout=60
+    )
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], out.stderr
