@@ -19,13 +19,13 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
-from rescue_des.arguments import as_scenario
 from rescue_des.city.prepared import PreparedCity
 from rescue_des.rl import episode as ep
+from rescue_des.rl.env_core import EpisodeEnv
 from rescue_des.scenario import Scenario
 
 
-class RescueParallelEnv(ParallelEnv):
+class RescueParallelEnv(EpisodeEnv, ParallelEnv):
     """The police of a scenario as PettingZoo agents ``police_0`` … choosing the path to clear next.
 
     Observation per police (``Dict``): ``features`` (K, 8) the eight characteristics c_ik of up to
@@ -75,16 +75,19 @@ class RescueParallelEnv(ParallelEnv):
         such as ``{episode:03d}`` is allowed; ``{{``/``}}`` are literal braces); checked here.
         ``render_mode``: None only (``metadata["render_modes"]`` is empty; ``render()`` returns
         None): to watch an episode, record it."""
-        ep.check_render_mode(render_mode, self.metadata["render_modes"])
-        self.render_mode = render_mode
-        self.scenario = as_scenario(scenario)
-        self.cycles, self.limit = ep.check_common(self.scenario, cycles, reward, max_candidates, illegal_action, others)
-        self.reward_mode = reward
-        self.illegal_action = illegal_action
-        self.others = others
-        self.coefficients = coefficients
-        self.recording = (ep.check_recording("rerun", rerun, ".rrd"), ep.check_recording("mcap", mcap, ".mcap"))
-        self.prepared = prepared or ep.prepare(self.scenario)
+        self._configure(
+            scenario=scenario,
+            cycles=cycles,
+            reward=reward,
+            max_candidates=max_candidates,
+            others=others,
+            coefficients=coefficients,
+            illegal_action=illegal_action,
+            rerun=rerun,
+            mcap=mcap,
+            prepared=prepared,
+            render_mode=render_mode,
+        )
         n_police = len(self.prepared.police_partition)
         if n_police == 0:
             raise ValueError(f"scenario {self.scenario.name!r} has no police forces: there is no agent")
@@ -92,13 +95,10 @@ class RescueParallelEnv(ParallelEnv):
         self.possible_agents = [f"police_{i}" for i in self.controlled]
         self._index = {name: i for name, i in zip(self.possible_agents, self.controlled, strict=True)}
         self.agents: list[str] = []
-        self._bounds = ep.position_bounds(self.prepared)
         self._obs = {a: ep.observation_space(self.limit, self.cycles, self._bounds) for a in self.possible_agents}
         self._action = {a: spaces.Discrete(self.limit) for a in self.possible_agents}
         self.np_random, _ = seeding.np_random(None)
         self._seeded = False
-        self.episodes = 0
-        self.episode: ep.Episode | None = None
 
     def observation_space(self, agent: str) -> spaces.Dict:
         """The same object for an agent every call (PettingZoo asks it); one per agent.
@@ -117,10 +117,6 @@ class RescueParallelEnv(ParallelEnv):
                 f"no such agent {agent!r}; the agents are {', '.join(self.possible_agents)}"
             ) from None
 
-    def render(self) -> None:
-        """Nothing to draw (``render_mode`` is None): record an episode with ``rerun=`` to watch it."""
-        return None
-
     # ---- the episode -----------------------------------------------------------------------
     def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
         seed = ep.check_seed(seed)
@@ -129,23 +125,7 @@ class RescueParallelEnv(ParallelEnv):
             run_seed = seed
         else:
             run_seed = int(self.np_random.integers(2**31 - 1))
-        if self.episode is not None:
-            self.episode.close(complete=False)
-        self.episode = ep.Episode(
-            self.scenario,
-            self.prepared,
-            run_seed,
-            self.cycles,
-            self.controlled,
-            self.others,
-            self.limit,
-            self._bounds,
-            self.coefficients,
-            ep.recording_paths(*self.recording, self.episodes, run_seed),
-        )
-        self.episodes += 1
-        self.episode.advance()
-        self.episode.take_rewards(self.reward_mode)
+        self._start_episode(self.controlled, run_seed)
         self.agents = [a for a in self.possible_agents if self.episode.alive(self._index[a])]
         return (
             {a: self.episode.observation(self._index[a]) for a in self.agents},
@@ -171,19 +151,7 @@ class RescueParallelEnv(ParallelEnv):
             if agent not in actions:
                 raise ep.ActionError(f"{agent} must choose a path in this step (infos[{agent!r}]['acting']); no action")
             row = ep.as_row(actions[agent], self.limit, agent)
-            n = len(request.options)
-            illegal = row >= n
-            if illegal and self.illegal_action == "raise":
-                raise ep.ActionError(
-                    f"the action of {agent} is row {row}, masked: it has {n} candidate(s), rows 0..{n - 1} "
-                    "(see its action_mask; illegal_action='wrap' takes the row modulo the candidates)"
-                )
-            row = row % n
-            chosen[agent] = {
-                "chosen_path": int(request.options.paths[row]),
-                "chosen_value": float(request.options.values[row]),
-                "illegal_action": bool(illegal),
-            }
+            row, chosen[agent] = self._chosen_row(request, row, agent, "its action_mask")
             answers.append((index, row))
         for index, row in answers:  # every action is checked before the simulation moves on
             episode.answer(index, row)
@@ -201,12 +169,3 @@ class RescueParallelEnv(ParallelEnv):
             infos[agent] |= chosen.get(agent, {})
         self.agents = [a for a in live if not terminations[a]]
         return observations, rewards, terminations, truncations, infos
-
-    @property
-    def result(self):
-        """The finished run's ``RunResult`` (what ``run`` returns), None before the end."""
-        return None if self.episode is None else self.episode.result
-
-    def close(self) -> None:
-        if self.episode is not None:
-            self.episode.close(complete=self.episode.over)
