@@ -262,9 +262,10 @@ def test_a_cut_header_and_flipped_bytes_are_told_apart(recorded, tmp_path):
         analysis.load(cut)
     with pytest.raises(RecordingError, match=r"damaged before its first rescue_des record \(RecordLength"):
         analysis.load(flipped)
-    middle = tmp_path / "half.mcap"
-    middle.write_bytes(data[: len(data) // 2])
-    assert "cut short" in analysis.load(middle).partial_reason
+    middle = tmp_path / "part.mcap"
+    for k in range(1, 10):  # cut anywhere, inside a chunk too (mcap's own EndOfFile): cut short
+        middle.write_bytes(data[: len(data) * k // 10])
+        assert "cut short" in analysis.load(middle).partial_reason, k
 
 
 def _missing(tmp_path: Path) -> Path:

@@ -277,6 +277,8 @@ class Recording:
             return f"the file is damaged ({detail.strip() or kind})"
         if self.end is None:
             return "the file is cut short: it has no end record (a run killed before it closed it)"
+        if self.end.get("complete") == "true":  # the end record is there, the file's tail is not
+            return "the file is cut short after its end record: every record of the run is there, its footer is not"
         return "the run stopped before its last cycle"
 
     def events_of(self, kind: str) -> pa.Table:

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import zstandard
-from mcap.exceptions import McapError
+from mcap.exceptions import EndOfFile, McapError
 from mcap.records import Channel, DataEnd, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
@@ -67,7 +67,7 @@ def read_mcap_content(path: str | Path) -> McapContent:
                     out.metadata[record.name] = dict(record.metadata)
                 elif isinstance(record, DataEnd | Footer):
                     out.partial = False
-        except (EOFError, struct.error):  # the file ends inside a record: cut off (a killed run)
+        except (EOFError, EndOfFile, struct.error):  # the file ends inside a record: cut off (a killed run)
             out.partial = True
         except (McapError, zstandard.ZstdError, ValueError, OverflowError, KeyError) as exc:
             # a damaged record (a flipped length, an unknown channel id) ends what can be read
