@@ -26,17 +26,20 @@ class RewardAccounting:
         due = [p for p in police.pending_rewards if final or p[0] + horizon <= self.now]
         police.pending_rewards = [p for p in police.pending_rewards if p not in due]
         for t_clear, path, requesters in due:
-            reward, parts = self.path_reward(path, t_clear, requesters)
+            reward, parts = self.path_reward(path, t_clear, requesters, police.h)
             police.emit_learning(police.learner.on_cleared(police, path, reward, parts))
 
-    def path_reward(self, path: int, since: float, requesters: frozenset[int]) -> tuple[float, dict]:
+    def path_reward(self, path: int, since: float, requesters: frozenset[int], opener: int) -> tuple[float, dict]:
         """Positive reward of an opened path (SPEC §11): the agents that had requested it, the
-        agents that passed through it since it was opened, and half a point per civilian."""
+        agents that passed through it since it was opened, and half a point per civilian. The
+        police that opened it (``opener``) is not its own traffic: walking back through its path
+        on its way elsewhere is no one let through."""
         roads = self.prepared.paths.members(path)
         passed: set[int] = set()
         until = since + REWARD_HORIZON_CYCLES * self.dt
         for r in roads.tolist():
             passed.update(h for t, h in self.road_walkers.get(r, ()) if since <= t < until)
+        passed.discard(opener)
         agents = {h for h in passed if self.humans.kind[h] != CIVILIAN}
         civilians = passed - agents
         parts = {

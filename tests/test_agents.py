@@ -23,7 +23,7 @@ from rescue_des.hazards import collapse
 from rescue_des.hazards.fire import BURNING_HEAVY, BURNING_LITTLE
 from rescue_des.police import features as feat
 from rescue_des.scenario import Scenario, load_scenario
-from rescue_des.world import CIVILIAN, FIRE_BRIGADE
+from rescue_des.world import CIVILIAN, FIRE_BRIGADE, POLICE_FORCE
 from tests.conftest import make_tiny_city
 
 NONE = np.zeros(0, np.int64)
@@ -435,6 +435,59 @@ def test_the_dead_and_the_unlocked_leave_the_locked_and_the_requests() -> None:
     assert b.locked == {} and b.requests == {}
 
 
+def test_an_agent_locked_behind_another_road_asks_for_that_road_only() -> None:
+    """A locked agent that finds itself behind another road asks for that one; its request for the
+    first goes, in what the police hear and in its own belief (it stayed counted on the old road
+    for the rest of the run, and the police's requests feature counted it twice)."""
+    from rescue_des.agents.belief import Belief
+    from rescue_des.comms import Item, Packet
+
+    prepared = tiny(ambulance_teams=[0], police_forces=[0])
+    sim = Simulation(calm(), seed=1, cycles=2, prepared=prepared, police="none")
+    team, police = sim.agents
+    police.hear(Packet([Item("clear_request", 3, 3.0, team.h, seen=100.0)]), 100.0)
+    police.hear(Packet([Item("clear_request", 4, 3.0, team.h, seen=160.0)]), 160.0)
+    assert police.belief.requests == {4: {team.h}} and police.belief.locked[team.h][0] == 4
+    police.hear(Packet([Item("locked", 3, 3.0, team.h, seen=130.0)]), 190.0)  # older news, late
+    assert police.belief.requests == {4: {team.h}} and police.belief.locked[team.h][0] == 4
+    b = Belief(5, 3)
+    b.note_locked(7, 3, 0, 10.0)
+    b.note_locked(8, 3, 0, 10.0)
+    b.note_locked(7, 4, 0, 20.0)
+    assert b.requests == {3: {8}, 4: {7}}
+    team.belief.add_request(3, team.h)
+    team.locked_road = 3
+    team.first_blocked_on_ideal_route = lambda target: 4
+    list(team.be_locked(0))  # its own turn: locked behind road 4 now
+    assert team.locked_road == 4 and team.belief.requests == {4: {team.h}}
+
+
+def test_an_agent_says_what_is_new_before_it_walks_on() -> None:
+    """What an agent has to say when it sets off (unlocked; a blockade it just met) goes before
+    it walks: a civilian that said "unlocked" only after its next road was 30 m and more away,
+    out of earshot of those it had told it was locked. At every start of a walk, an agent's
+    outbox is empty or it has already spoken in this cycle (once a cycle)."""
+    from rescue_des.agents.base import Agent
+
+    late: list[tuple[int, int]] = []
+    original = Agent.walk_road
+
+    def walk_road(self, road):
+        if self.outbox and self._last_flush != self.sim.cycle:
+            late.append((self.h, self.sim.cycle))
+        return original(self, road)
+
+    Agent.walk_road = walk_road
+    try:
+        sim = Simulation(load_scenario(None), seed=1, cycles=120, police="uniform")
+        sim.run()
+    finally:
+        Agent.walk_road = original
+    walked = sum(len(v) for v in sim.road_walkers.values())
+    assert walked > 500
+    assert [(h, c) for h, c in late if sim.humans.kind[h] != POLICE_FORCE] == []
+
+
 def test_no_dead_agent_counts_as_locked_on_a_path() -> None:
     from rescue_des.agents.belief import Belief
 
@@ -502,6 +555,37 @@ def test_a_digging_team_says_again_that_it_is_rescuing() -> None:
     assert len(digs) == 25
     assert said[0] <= digs[0] and max(b - a for a, b in itertools.pairwise(said)) <= RESCUING_EVERY
     assert said[-1] > digs[-1] - RESCUING_EVERY
+
+
+def test_a_team_on_its_way_says_again_that_it_is_rescuing_and_a_locked_one_does_not() -> None:
+    """Others count a team busy for ten cycles after they last heard it; a trip to a victim often
+    takes longer (21 cycles on average on the default city), so on its way a team says it again
+    every ``RESCUING_EVERY`` cycles; a locked team cannot come and says nothing (it used to claim
+    its victim anew every cycle while stuck)."""
+    from rescue_des.agents.ambulance import RESCUING_EVERY, AmbulanceTeam
+
+    said: dict[int, list[tuple[int, int, bool, bool]]] = {}  # team → (cycle, victim, locked, on its way)
+    original = AmbulanceTeam.tell
+
+    def tell(self, item):
+        if item.topic == "rescuing":
+            sim = self.sim
+            away = self.node != int(sim.city.building_entrance[sim.humans.building[item.subject]])
+            said.setdefault(self.h, []).append((sim.cycle, item.subject, self.locked_road is not None, away))
+        original(self, item)
+
+    AmbulanceTeam.tell = tell
+    try:
+        sim = Simulation(load_scenario(None), seed=1, cycles=300, police="uniform")
+        sim.run()
+    finally:
+        AmbulanceTeam.tell = original
+    claims = [c for team in said.values() for c in team]
+    assert len(claims) > 50
+    assert not any(locked for _, _, locked, _ in claims)
+    again = [(a, b) for team in said.values() for a, b in itertools.pairwise(team) if a[1] == b[1]]
+    assert again and min(b[0] - a[0] for a, b in again) >= RESCUING_EVERY  # when due, not more often
+    assert any(a[3] and b[3] for a, b in again)  # said again on the way, before it got there
 
 
 def test_a_locked_civilian_says_unlocked_when_it_walks_again() -> None:

@@ -184,13 +184,15 @@ def test_path_reward_counts_the_traffic_of_the_horizon_only(default):
     agent = int(np.flatnonzero(~sim.is_civilian)[0])
     since = 600.0
     horizon = REWARD_HORIZON_CYCLES * sim.dt
+    opener = agent + 4  # the police that opened the path: walking back through it is not its traffic
     sim.road_walkers[road] = [
         (since - 1, agent + 1),
         (since, agent),
+        (since + 1, opener),
         (since + horizon - 1, civ),
         (since + horizon, agent + 2),
     ]
-    reward, parts = sim.path_reward(path, since, frozenset({agent + 3}))
+    reward, parts = sim.path_reward(path, since, frozenset({agent + 3}), opener)
     # one requester, one agent and one civilian inside [since, since + horizon): 1 + 1 + 0.5
     assert parts == {"requesters": 1.0, "agents_passed": 1.0, "civilians_passed": 1.0}
     assert reward == 2.5

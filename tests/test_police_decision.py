@@ -123,7 +123,8 @@ def test_reward_handed_to_the_learner_is_the_paths_reward_as_the_engine_counts_i
         clears.setdefault((index, path), []).append((t_clear, n_requesters))
     for index, path, reward, parts in handed:
         t_clear, n_requesters = clears[(index, path)].pop(0)
-        again, again_parts = sim.path_reward(path, t_clear, frozenset(range(n_requesters)))
+        opener = sim.police[index].h
+        again, again_parts = sim.path_reward(path, t_clear, frozenset(range(n_requesters)), opener)
         assert (reward, parts) == (pytest.approx(again), again_parts)
         assert reward == pytest.approx(parts["requesters"] + parts["agents_passed"] + 0.5 * parts["civilians_passed"])
     paid = [h for h in handed if h[2] > 0]
@@ -233,3 +234,41 @@ def test_a_path_the_police_opened_itself_is_its_cleared_path_when_news_says_it_i
     finally:
         police_module.PoliceForce.work_on = original
     assert seen["own, news ended it"] > 0 and seen["own, uncredited"] == 0
+
+
+def test_a_path_the_police_found_open_is_not_its_cleared_path() -> None:
+    """A police credited (and PRL paid) every path it walked to the end, even one that was open
+    already or opened by others: a path counts as cleared, with its reward, only when it cleared
+    some of it itself."""
+    from rescue_des import events as ev
+    from rescue_des.agents import police as police_module
+    from rescue_des.scenario import load_scenario
+
+    sim = Simulation(load_scenario(None), seed=5, cycles=300, responders="all")
+    cleared_by: list[tuple[int, int, float]] = []
+    sim.bus.subscribe(
+        lambda e: cleared_by.append((e.agent, e.road, e.cleared_m2)) if isinstance(e, ev.RoadCleared) else None
+    )
+    outcomes = {"opened, credited": 0, "opened nothing, credited": 0, "opened nothing": 0}
+    original = police_module.PoliceForce.work_on
+
+    def work_on(self, path):
+        roads = set(sim.prepared.paths.members(path).tolist())
+        k, credited = len(cleared_by), self.cleared_paths
+        yield from original(self, path)
+        # its own work on the path (another police may finish a road they both cleared)
+        opened = any(a == self.h and r in roads and done > 0 for a, r, done in cleared_by[k:])
+        paid = self.cleared_paths > credited
+        if opened and paid:
+            outcomes["opened, credited"] += 1
+        elif not opened:
+            outcomes["opened nothing, credited" if paid else "opened nothing"] += 1
+
+    police_module.PoliceForce.work_on = work_on
+    try:
+        sim.run()
+    finally:
+        police_module.PoliceForce.work_on = original
+    assert outcomes["opened, credited"] > 0 and outcomes["opened nothing"] > 0
+    assert outcomes["opened nothing, credited"] == 0
+    assert len(sim.cleared_log) == sum(p.cleared_paths for p in sim.police)

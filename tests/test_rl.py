@@ -243,7 +243,7 @@ def test_score_rewards_add_up_to_the_score_change_and_prl_rewards_to_the_engines
     assert score_sum == pytest.approx(sim.samples[-1].score - start)
     expected = defaultdict(float)
     for t, police, path, requesters in sim.cleared_log:
-        expected[f"police_{police}"] += sim.path_reward(path, t, frozenset(range(requesters)))[0]
+        expected[f"police_{police}"] += sim.path_reward(path, t, frozenset(range(requesters)), sim.police[police].h)[0]
     assert sum(expected.values()) > 0
     assert dict(got) == pytest.approx(dict(prl_sum))
     assert dict(got) == pytest.approx({a: expected.get(a, 0.0) for a in got})

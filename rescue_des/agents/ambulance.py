@@ -2,8 +2,9 @@
 
 Choice: the nearest known buried living person, preferring those nobody else is rescuing;
 a person buried deeper than ``TEAM_UP_BURIEDNESS`` welcomes a second and third team. A team
-says it is rescuing when it chooses and again every ``RESCUING_EVERY`` cycles while it digs
-(others count a team as busy for ten cycles after they last heard it). Each team lowers
+says it is rescuing when it sets off and again every ``RESCUING_EVERY`` cycles on its way and
+while it digs (others count a team as busy for ten cycles after they last heard it; a trip
+often takes longer); a locked team says nothing, so others may go. Each team lowers
 buriedness by 1 per cycle (SPEC §5). The team loads the person in the turn it frees them (else
 the freed civilian walks off first) and says so, as a "buried" report of 0 (the person needs no
 ambulance), so that other teams stop coming; a team that finds its victim gone (loaded by
@@ -28,6 +29,22 @@ RESCUING_EVERY = 5  # cycles between a digging team's "rescuing" reports (half t
 
 class AmbulanceTeam(Agent):
     kind = AMBULANCE_TEAM
+    _claim: tuple[int, int] | None = None  # (victim, cycle) of its last "rescuing"
+
+    def claim(self, victim: int) -> None:
+        """Say "rescuing" for ``victim``, unless said for it within ``RESCUING_EVERY`` cycles."""
+        cycle = self.sim.cycle
+        if self._claim is not None and self._claim[0] == victim and cycle - self._claim[1] < RESCUING_EVERY:
+            return
+        self._claim = (victim, cycle)
+        self.tell(Item("rescuing", victim, 0.0, self.h, seen=self.sim.now))
+
+    def still_wanted(self, victim: int) -> bool:
+        """On its way (after each road): the victim still needs it; it says so again when due."""
+        if victim not in self.belief.buried:
+            return False
+        self.claim(victim)
+        return True
 
     def has_work(self) -> bool:
         return bool(self.belief.buried)
@@ -60,9 +77,10 @@ class AmbulanceTeam(Agent):
             yield from self.explore()
             return
         building = self.belief.buried[victim][0]
-        self.tell(Item("rescuing", victim, 0.0, self.h, seen=self.sim.now))
+        if self.locked_road is None:  # a locked team cannot come: it leaves the victim to others
+            self.claim(victim)
         goal = int(self.sim.city.building_entrance[building])
-        result = yield from self.travel(goal, keep_going=lambda: victim in self.belief.buried)
+        result = yield from self.travel(goal, keep_going=lambda: self.still_wanted(victim))
         if result == "locked":
             yield from self.be_locked(goal)
             return
@@ -72,16 +90,13 @@ class AmbulanceTeam(Agent):
 
     def rescue(self, victim: int, building: int) -> Generator:
         sim = self.sim
-        announced = sim.cycle
         while self.alive and sim.alive[victim] and sim.humans.buried[victim] > 0:
+            self.claim(victim)
             sim.unbury(victim, 1.0)
             self.act("rescue", victim, f"buriedness={sim.humans.buried[victim]:.0f}")
             if sim.humans.buried[victim] <= 0:
                 break  # load at once: a freed civilian would get up and walk off in this very cycle
             yield self.next_cycle()
-            if sim.cycle - announced >= RESCUING_EVERY:
-                announced = sim.cycle
-                self.tell(Item("rescuing", victim, 0.0, self.h, seen=sim.now))
             self.perceive()
             self.flush()
         if not self.alive:

@@ -164,8 +164,7 @@ class Agent:
             elif topic == "rescuing":
                 b.rescuing[int(it.extra)] = (it.subject, it.seen)
             elif topic in ("clear_request", "locked"):
-                b.locked[int(it.extra)] = (it.subject, int(it.value), it.seen)
-                b.add_request(it.subject, int(it.extra))
+                b.note_locked(int(it.extra), it.subject, int(it.value), it.seen)
                 b.learn_road(it.subject, False, it.seen)
             elif topic == "unlocked":
                 b.unlock(int(it.extra))
@@ -282,6 +281,7 @@ class Agent:
                     continue
             if self.locked_road is not None:
                 self.unlock()
+            self.flush()  # what it has to say (unlocked, a blockade met) goes before it walks off
             yield from self.walk_road(road)
             self.perceive()
             self.flush()
@@ -305,6 +305,8 @@ class Agent:
         """No route in the belief: ask the police for the first blocked road of the ideal route."""
         road = self.first_blocked_on_ideal_route(target)
         if road is not None and road != self.locked_road:
+            if self.locked_road is not None:  # locked behind another road now: the old request goes
+                self.belief.withdraw_request(self.locked_road, self.h)
             self.locked_road = road
             self.belief.add_request(road, self.h)
             self.tell(Item("clear_request", road, float(self.kind), self.h, seen=self.sim.now))

@@ -222,14 +222,29 @@ class Belief:
         """The agent is no longer locked: its entry and its request go."""
         entry = self.locked.pop(agent, None)
         if entry is not None:
-            who = self.requests.get(entry[0])
-            if who is not None:
-                who.discard(agent)
-                if not who:
-                    del self.requests[entry[0]]
+            self.withdraw_request(entry[0], agent)
 
     def add_request(self, road: int, requester: int) -> None:
         self.requests.setdefault(road, set()).add(requester)
+
+    def withdraw_request(self, road: int, requester: int) -> None:
+        who = self.requests.get(road)
+        if who is not None:
+            who.discard(requester)
+            if not who:
+                del self.requests[road]
+
+    def note_locked(self, agent: int, road: int, kind: int, t: float) -> None:
+        """Heard that ``agent`` is locked behind ``road`` (since ``t``): it asks for that road now,
+        and no longer for the one it was locked behind before (an older report changes nothing)."""
+        old = self.locked.get(agent)
+        if old is not None:
+            if old[2] > t:
+                return
+            if old[0] != road:
+                self.unlock(agent)
+        self.locked[agent] = (road, kind, t)
+        self.add_request(road, agent)
 
     def drop_requests(self, roads) -> None:
         """The roads are open: their requests go, and so do the agents locked behind them."""

@@ -225,6 +225,8 @@ class PoliceForce(Agent):
             yield from self.walk_road(r)
             self.perceive()
             self.flush()
+        if not opened:  # open already, or opened by others: nothing of it is this police's work
+            return
         self.cleared_paths += 1
         sim.note_path_cleared(self, path, requesters)
 
