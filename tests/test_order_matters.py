@@ -1,10 +1,11 @@
 """The police's order matters on the papers' own map (a sentinel, not the statistics).
 
 On the RoboCup 2006 Virtual City with the papers' full population (``scenarios/vc2006.toml``:
-least-fiery brigades, RCRS's clear rate) the landscape over ten seeds puts random order 4.7 points
-below α = 1 (p = 0.071; 18.4 and 9.1 below on its 7th and 10th seeds) and the police standing
-still 37 below: civilians and ambulances wait behind the roads a random police leaves for
-later, and a fire the police never open the way to escapes. Three seeds of that landscape check
+least-fiery brigades, RCRS's clear rate) the landscape over ten seeds (stop 28) puts random order
+3.0 points below α = 1 (p = 0.11; 13.4 and 7.1 below on its 7th and 10th seeds) and the police
+standing still 22 below: civilians and ambulances wait behind the roads a random police leaves
+for later, and a fire the police never open the way to escapes (667 buildings on its 3rd seed,
+none under α = 1). Three seeds of that landscape check
 both channels stay open; if the world stopped caring which road is cleared first, the first
 test would fail, and if fires no longer needed the police, the second would.
 """
@@ -18,7 +19,7 @@ from rescue_des.landscape import Cell, landscape_seeds, reference_rows, run_cell
 from tests.conftest import REPO, SHARED_MAPS
 
 ORDER_SEEDS = (6, 9)  # the 7th and 10th seed of `rescue-des landscape scenarios/vc2006.toml`
-FIRE_SEED = 0  # the 1st: the fire escapes when the police stand still
+FIRE_SEED = 2  # the 3rd: the fire escapes when the police stand still
 
 
 @pytest.fixture(scope="module")
