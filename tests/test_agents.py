@@ -462,7 +462,7 @@ def test_an_agent_locked_behind_another_road_asks_for_that_road_only() -> None:
     assert team.locked_road == 4 and team.belief.requests == {4: {team.h}}
 
 
-def test_an_agent_says_what_is_new_before_it_walks_on() -> None:
+def test_an_agent_says_what_is_new_before_it_walks_on(monkeypatch) -> None:
     """What an agent has to say when it sets off (unlocked; a blockade it just met) goes before
     it walks: a civilian that said "unlocked" only after its next road was 30 m and more away,
     out of earshot of those it had told it was locked. At every start of a walk, an agent's
@@ -477,12 +477,9 @@ def test_an_agent_says_what_is_new_before_it_walks_on() -> None:
             late.append((self.h, self.sim.cycle))
         return original(self, road)
 
-    Agent.walk_road = walk_road
-    try:
-        sim = Simulation(load_scenario(None), seed=1, cycles=120, police="uniform")
-        sim.run()
-    finally:
-        Agent.walk_road = original
+    monkeypatch.setattr(Agent, "walk_road", walk_road)
+    sim = Simulation(load_scenario(None), seed=1, cycles=120, police="uniform")
+    sim.run()
     walked = sum(len(v) for v in sim.road_walkers.values())
     assert walked > 500
     assert [(h, c) for h, c in late if sim.humans.kind[h] != POLICE_FORCE] == []
@@ -557,7 +554,7 @@ def test_a_digging_team_says_again_that_it_is_rescuing() -> None:
     assert said[-1] > digs[-1] - RESCUING_EVERY
 
 
-def test_a_team_on_its_way_says_again_that_it_is_rescuing_and_a_locked_one_does_not() -> None:
+def test_a_team_on_its_way_says_again_that_it_is_rescuing_and_a_locked_one_does_not(monkeypatch) -> None:
     """Others count a team busy for ten cycles after they last heard it; a trip to a victim often
     takes longer (21 cycles on average on the default city), so on its way a team says it again
     every ``RESCUING_EVERY`` cycles; a locked team cannot come and says nothing (it used to claim
@@ -574,12 +571,9 @@ def test_a_team_on_its_way_says_again_that_it_is_rescuing_and_a_locked_one_does_
             said.setdefault(self.h, []).append((sim.cycle, item.subject, self.locked_road is not None, away))
         original(self, item)
 
-    AmbulanceTeam.tell = tell
-    try:
-        sim = Simulation(load_scenario(None), seed=1, cycles=300, police="uniform")
-        sim.run()
-    finally:
-        AmbulanceTeam.tell = original
+    monkeypatch.setattr(AmbulanceTeam, "tell", tell)
+    sim = Simulation(load_scenario(None), seed=1, cycles=300, police="uniform")
+    sim.run()
     claims = [c for team in said.values() for c in team]
     assert len(claims) > 50
     assert not any(locked for _, _, locked, _ in claims)
