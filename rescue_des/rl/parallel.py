@@ -34,7 +34,7 @@ class RescueParallelEnv(EpisodeEnv, ParallelEnv):
     police is, metres; ``cycle`` (1,). Action: a row (``Discrete(K)``), masked.
 
     Rewards (``reward=``): ``"prl"`` the PRL reward of each path the police opened (SPEC §11:
-    requesters + agents that passed + ½ per civilian in the 20 cycles after), in the step in
+    requesters + other agents that passed + ½ per civilian in the 20 cycles after), in the step in
     which the engine settles it, as the learners get it; ``"score"`` the change of the legacy
     score over the step (the same for every police: summed over a police's steps, the change
     since it last chose); ``"both"`` their sum. ``infos`` carry both parts, the score, and for the
