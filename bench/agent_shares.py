@@ -6,7 +6,7 @@ A profile splits a run's time by function; it cannot say what one kind of agent 
 knock-on work (the shouts of civilians that responders then hear, the messages of police that
 everyone reads). "without it" is an upper bound of what any faster layer for that kind could
 save: the kind's own work and the work it makes for others, at the price of a different run
-(its score is printed, so the difference is visible). Issue 11's second ratio reads off this
+(its score is printed, so the difference is visible). The second speed ratio (20,000 buildings ÷ default) reads off this
 table: a 20,000-building run whose civilians cost next to nothing, divided by the default city
 with every responder.
 

@@ -1,8 +1,8 @@
-"""Engine speed: run time and memory peak per city size, without recording, and the issue-11 ratios.
+"""Engine speed: run time and memory peak per city size, without recording, and the speed ratios.
 
 Each case runs in its own process, so its peak RSS (``ru_maxrss``) is that run's alone, city
 generation included. The ratios are of times measured in this one run (the machine's load
-changes between runs, so only ratios taken together compare). Targets (issue 11):
+changes between runs, so only ratios taken together compare). Targets:
 
 - default city, every responder ÷ nobody responding ≤ 4;
 - 20,000 buildings with ~1,100 humans ÷ default city with every responder ≤ 6, under 1 GB;
@@ -179,7 +179,7 @@ def main() -> None:
     ]
     if Path(args.kobe, "node.bin").exists():
         cases += [("kobe", "kobe", "none", 1, None), ("kobe", "kobe", "all", 1, None)]
-    if vc_map_found():  # the papers' map, when the map search path finds it (issue 9's speed check)
+    if vc_map_found():  # the papers' map, when the map search path finds it (the papers' map's speed check)
         cases += [("vc2006", "vc2006", "none", args.repeat, None), ("vc2006", "vc2006", "all", args.repeat, None)]
     else:
         print("vc2006: skipped (its map folder vc-legacy is not on the map search path)")

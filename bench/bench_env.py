@@ -5,7 +5,7 @@ no recording), the ``RescueParallelEnv`` episode that chooses row 0 every step (
 checked by digest), and an episode with random masked actions (another run, so its steps
 differ). Both sides build their ``Simulation`` from the same prepared city and count it in their
 time. Prints steps (decisions) per second and the env's cost over the plain run, in CPU time of
-this process (the machine may be shared; wall time beside it). Target (issue 12): ≤ 1.3×.
+this process (the machine may be shared; wall time beside it). Target: ≤ 1.3×.
 
     python bench/bench_env.py [--repeat 3] [--cycles 300] [--seed 1] [--kobe]
 """

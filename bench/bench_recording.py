@@ -4,7 +4,7 @@ All sides run in this one process, interleaved (the order rotates each repeat), 
 ``--repeat``; prints wall and CPU seconds (CPU counts every thread: Rerun encodes and writes on
 its own), each as a ratio to the unrecorded run, the file sizes and the `.rrd`'s chunk count.
 On a shared machine the wall ratio swings with the neighbours' load; the CPU ratio much less.
-Target (issue 11): both recordings ≤ 1.3×.
+Target: both recordings ≤ 1.3×.
 
     python bench/bench_recording.py [--repeat 5] [--cycles 300]
 """

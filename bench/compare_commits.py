@@ -11,7 +11,7 @@ that changed what happens shows there.
 A case is ``CITY:RESPONDERS``: CITY ``default`` (the embedded scenario), ``vc2006`` (the papers'
 Virtual City, when the map search path finds ``vc-legacy``) or a building count (a generated
 city with the population ``bench/bench_engine.py`` gives it); RESPONDERS ``all`` or ``none``.
-The ratios of issue 11 are printed for each side when their cases are there.
+The speed ratios (see bench_engine.py) are printed for each side when their cases are there.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Communication channels (SPEC §6): voice and radio, with delay, range, budget and dropout.
+"""Communication channels (docs/model.md, Communication): voice and radio, with delay, range, budget and dropout.
 
 A message carries a list of report items (8 bytes each plus a 4-byte header). Its fate is
 decided when it is sent (channel down, failure, over budget) or when it arrives after the

@@ -1,4 +1,4 @@
-"""What the two papers report (SPEC §12): printed beside our tables, never used in a computation."""
+"""What the two papers report (their tables): printed beside our tables, never used in a computation."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Reward accounting of the police learners (SPEC §11): an opened path is paid later.
+"""Reward accounting of the police learners (docs/model.md, Learning): an opened path is paid later.
 
 A police that opens a path is not rewarded at once: the traffic the path lets through takes
 time to come. The path is noted when opened and settled ``REWARD_HORIZON_CYCLES`` later (all
@@ -30,7 +30,7 @@ class RewardAccounting:
             police.emit_learning(police.learner.on_cleared(police, path, reward, parts))
 
     def path_reward(self, path: int, since: float, requesters: frozenset[int], opener: int) -> tuple[float, dict]:
-        """Positive reward of an opened path (SPEC §11): the agents that had requested it, the
+        """Positive reward of an opened path (the PRL paper, §4.1; docs/model.md, Learning): the agents that had requested it, the
         agents that passed through it since it was opened, and half a point per civilian. The
         police that opened it (``opener``) is not its own traffic: walking back through its path
         on its way elsewhere is no one let through."""

@@ -1,4 +1,4 @@
-"""Scores as pure functions of arrays (SPEC §7).
+"""Scores as pure functions of arrays (docs/model.md, Score).
 
 * :func:`legacy_score`, the papers' ``V = (P + S/S₀) × √(B/B₀)``, over whatever humans the
   caller passes: pass every human (civilians and agents, "alive humanoids") for the papers'

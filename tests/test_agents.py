@@ -1,4 +1,4 @@
-"""Agents in whole simulations on small hand-built maps (SPEC §5, §6, §9).
+"""Agents in whole simulations on small hand-built maps (docs/model.md, Agents, Communication, Police).
 
 The tiny city of ``conftest`` (a 3×3 grid of nodes 100 m apart, node k at (100·(k%3), 100·(k//3)),
 roads 0–11 of the grid, refuge building 3 with its entrance at node 4) is given a population
@@ -190,7 +190,7 @@ def test_no_pass_starts_on_a_road_impassable_at_that_time() -> None:
     walkers = {h for _, h, _ in passes}
     assert any(sim.humans.kind[h] == CIVILIAN for h in walkers)
     assert any(sim.humans.kind[h] != CIVILIAN for h in walkers)
-    # nobody acts or moves before cycle 3 (SPEC §1)
+    # nobody acts or moves before cycle 3 (docs/model.md, Time)
     assert min(t for t, _, _ in passes) >= 3 * sim.dt
     assert min(a.cycle for a in rec.actions()) >= 3
 
@@ -220,7 +220,7 @@ def test_ambulance_unburies_loads_and_delivers_civilian_to_refuge() -> None:
     sim.env.run(until=1.5 * sim.dt)  # just after the earthquake (cycle 1)
     assert sim.humans.building[civ] == 0 and sim.humans.buried[civ] == 0  # intensity 0: nobody buried
     sim.humans.buried[civ] = 3.0
-    sim.damage.collapse[civ] = 10.0  # a serious injury (SPEC §5 d₀ = 10), so refuge care shows
+    sim.damage.collapse[civ] = 10.0  # a serious injury (d₀ = 10, docs/model.md), so refuge care shows
 
     sim.run()
     acts = rec.actions(amb)
@@ -313,7 +313,7 @@ def test_fire_brigade_lowers_fire_energy_against_no_responders() -> None:
     with_brigade.env.run(until=first + 0.5)
     # the first pour is a full 3000 units on a burning building, with no fire step in between
     assert rec.actions()[0].action == "extinguish" and rec.actions()[0].target == building
-    # (each unit removes ``water_energy`` from a burning building: SPEC §4 says 20, the model's calibrated value is used)
+    # (each unit removes ``water_energy`` from a burning building: RCRS's 20, docs/model.md, Fire; the model's value is used)
     removed = with_brigade.fire_params.max_water_per_cycle * with_brigade.fire_params.water_energy
     assert float(with_brigade.fire_state.energy[building]) == pytest.approx(e0 - removed)
     with_brigade.run()

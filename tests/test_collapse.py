@@ -1,4 +1,4 @@
-"""Earthquake damage, blockades, buriedness and collapse injuries (SPEC §3, §5)."""
+"""Earthquake damage, blockades, buriedness and collapse injuries (docs/model.md, Earthquake, Collapse and debris, Burial)."""
 
 from __future__ import annotations
 

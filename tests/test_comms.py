@@ -1,4 +1,4 @@
-"""Comms channels driven directly (SPEC §6): delay, radio budget, failure, dropout, voice range and limit.
+"""Comms channels driven directly (docs/model.md, Communication): delay, radio budget, failure, dropout, voice range and limit.
 
 A ``Comms`` is built on a bare ``simpy.Environment`` with fake callables: ``deliver`` records
 (receiver, items, time), ``positions`` and ``agents`` return fixed arrays. Every expected

@@ -1,4 +1,4 @@
-"""Fire: energy balance, spread, water, fieryness (SPEC §4)."""
+"""Fire: energy balance, spread, water, fieryness (docs/model.md, Fire)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Damage growth and HP (SPEC §5, RCRS misc: a rate above 0 grows, a refuge clears it)."""
+"""Damage growth and HP (docs/model.md, Injuries and health; RCRS misc: a rate above 0 grows, a refuge clears it)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The two learning rules: PRL (SPEC §11) and BELBIC (SPEC §10, eqs. 2–9), by hand and under abuse."""
+"""The two learning rules: PRL (the PRL paper, eqs. 1–2) and BELBIC (the BELBIC paper, eqs. 2–9), by hand and under abuse."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """The police's order matters on the papers' own map (a sentinel, not the statistics).
 
 On the RoboCup 2006 Virtual City with the papers' full population (``scenarios/vc2006.toml``:
-least-fiery brigades, RCRS's clear rate) the landscape over ten seeds (stop 28) puts random order
+least-fiery brigades, RCRS's clear rate) the landscape over ten seeds (rescue_des 0.7.0) puts random order
 3.0 points below α = 1 (p = 0.11; 13.4 and 7.1 below on its 7th and 10th seeds) and the police
 standing still 22 below: civilians and ambulances wait behind the roads a random police leaves
 for later, and a fire the police never open the way to escapes (667 buildings on its 3rd seed,

@@ -1,4 +1,4 @@
-"""The police decision itself (SPEC §9): the largest V = Σ αᵢ c_ik wins, ε-greedy explores at its
+"""The police decision itself (docs/model.md, Police): the largest V = Σ αᵢ c_ik wins, ε-greedy explores at its
 rate, free police serve requests first, and a learner is paid what the engine counts.
 
 On the tiny city of ``conftest`` one police stands at node 4 (the centre). Its belief knows two

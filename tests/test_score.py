@@ -1,4 +1,4 @@
-"""Legacy and RSL21 scores (SPEC §7)."""
+"""Legacy and RSL21 scores (docs/model.md, Score)."""
 
 from __future__ import annotations
 

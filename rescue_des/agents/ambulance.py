@@ -5,7 +5,7 @@ a person buried deeper than ``TEAM_UP_BURIEDNESS`` welcomes a second and third t
 says it is rescuing when it sets off and again every ``RESCUING_EVERY`` cycles on its way and
 while it digs (others count a team as busy for ten cycles after they last heard it; a trip
 often takes longer); a locked team says nothing, so others may go. Each team lowers
-buriedness by 1 per cycle (SPEC §5). The team loads the person in the turn it frees them (else
+buriedness by 1 per cycle (docs/model.md, Ambulance teams). The team loads the person in the turn it frees them (else
 the freed civilian walks off first) and says so, as a "buried" report of 0 (the person needs no
 ambulance), so that other teams stop coming; a team that finds its victim gone (loaded by
 another, walked off, dead) forgets them. Loading and unloading take a cycle each.

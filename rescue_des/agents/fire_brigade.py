@@ -3,15 +3,12 @@
 Target choice (the scenario's ``[fire_brigades] target``): "nearest" known
 burning building (the default, as the RCRS sample fire brigade), "least_fiery" (the earliest
 stage first — fieryness 1 heating before 2 burning before 3 inferno — each later stage counting
-``[fire_brigades] least_fiery_stage_m`` metres farther), or "dangerous" (the most fuel left,
-weighted by nearness). Why "least_fiery": a young fire is the one a brigade can still stop
-(the fire ladder in the README), and with "nearest" the brigades that the police's scouting
-tells of more fires are drawn to near infernos and lose the young ones: in the BELBIC setting
-of the papers' map the runs with no debris at all burnt 2.4× more than with debris, which
-vanished when the police stopped reporting fires; with "least_fiery" the no-debris runs score
-above uniform on 9 of 10 seeds (README, "How much is there to win?"). The vc2006 scenarios use
-it: with "nearest" and RCRS's clear rate the fire escaped on most seeds there (α = 1 scored 74
-against the PRL paper's 92); the generated default city keeps "nearest".
+``[fire_brigades] least_fiery_stage_m`` metres farther), or "dangerous" (the most total area,
+weighted by nearness). Why "least_fiery" (ours): a young fire is the one a brigade can still
+stop, and with "nearest" the brigades that the police's scouting tells of more fires are drawn
+to near infernos and lose the young ones. The vc2006 scenarios use it; the generated default
+city keeps "nearest" (docs/model.md, Fire brigades; the probes behind it:
+docs/findings/calibration-probes.md, "The fire brigade's target").
 
 A brigade stands at a node within ``water_range`` of the building (the building's entrance,
 or the first such node on its route) and pours up to
@@ -19,9 +16,8 @@ or the first such node on its route) and pours up to
 hydrant, whichever is nearer (a hydrant, slower to refill, counting a little farther:
 ``nearest_water``). The figures (pour rate 9000 per cycle, reach 40 m, tank 110000, refill
 10000 at a refuge, 8000 at a hydrant) are those of RCRS's ``maps/gml/paris/config/resq-fire.cfg``
-and live in :class:`rescue_des.hazards.fire.FireParams`. RCRS's map configs differ here (its
-``boot/config`` pours 500 from 50 m with a tank of 7500; SPEC §4's erratum quotes maps that pour
-15000 from 150 m with 150000), and the model was calibrated with these (README, calibration notes).
+and live in :class:`rescue_des.hazards.fire.FireParams`. RCRS's configs differ here; the model
+was calibrated with these (docs/findings/calibration-probes.md, "The fire brigade's figures").
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """What can be seen from each node, precomputed once: agents look from the node they stand on.
 
-SPEC §6: an agent sees what lies within 30 m. Roads are seen when a point of the road is
+An agent sees what lies within 30 m (docs/model.md, Agents). Roads are seen when a point of the road is
 within range (their incident roads always are); buildings when their representative point is
 in range or their entrance is this node. Fires show from farther the longer they burn
 (:func:`far_fires`).

@@ -18,7 +18,7 @@ How a city is built, and why each step is there:
    cells, so no junction loses all its roads and the graph stays connected by construction.
 4. **Bends and curves.** A share of the segments get one intermediate node (a bend or a plain
    mid-block node), a few get three (a curve). These degree-2 nodes are what makes the number
-   of paths (SPEC §2) smaller than the number of roads, as on VC.
+   of paths (docs/model.md, Paths and partitions) smaller than the number of roads, as on VC.
 5. **Buildings.** Each block's inscribed rectangle, kept clear of its side roads by half their
    width plus a setback, is cut into rows along its long side and the rows into lots; each
    lot gets one rectangle, a few L-shaped. Placement is vectorised over all lots.
@@ -33,7 +33,7 @@ How a city is built, and why each step is there:
    block cut by a diagonal, on the building's side of it); refuges are large buildings spread
    over the map, fire points lie away from refuges.
 
-Choices left open by SPEC §2 and made here: hydrants default to none (the 2006-era maps had
+Choices made here (docs/model.md, City): hydrants default to none (the 2006-era maps had
 none); refuges have unlimited beds (``refuge_beds`` None); blockades come from the collapse
 model, so ``initial_block_width`` is None. Lengths are metres from a (0, 0) corner.
 """

@@ -1,4 +1,4 @@
-"""RoboCup Rescue GML maps (``map.gml`` + ``scenario.xml``, the current RCRS format), SPEC §8.
+"""RoboCup Rescue GML maps (``map.gml`` + ``scenario.xml``, the current RCRS format).
 
 ``map.gml`` (root ``rcr:map``) holds ``rcr:nodelist`` (``gml:Node``, a ``gml:id`` and
 ``gml:coordinates`` "x,y" in metres), ``rcr:edgelist`` (``gml:Edge``, two ``gml:directedNode``

@@ -1,4 +1,4 @@
-"""RoboCup Rescue legacy binary maps (the 2006-era format the papers ran on), SPEC §8.
+"""RoboCup Rescue legacy binary maps (the 2006-era format the papers ran on).
 
 A folder holds ``node.bin``, ``road.bin``, ``building.bin``, ``gisini.txt`` and optionally
 ``blockades.lst``. Integers are int32 little-endian. Each ``.bin`` file has a 12-byte header,
@@ -17,8 +17,7 @@ refuses on purpose: an unknown ``gisini.txt`` key (RCRS skips the line: a typo s
 ``FireBrigde=`` would drop every brigade), a ``blockades.lst`` with more or fewer lines than
 roads, a block wider than its road (RCRS clamps it with a warning). One departure in what is
 read: a building's size is its footprint polygon's area, where RCRS's fire simulator takes the
-ground area ``building.bin`` stores (the same on Kobe, 13–18 % larger on the Virtual City; see
-the README's calibration notes).
+ground area ``building.bin`` stores (docs/calibration.md).
 """
 
 from __future__ import annotations

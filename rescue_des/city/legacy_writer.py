@@ -1,4 +1,4 @@
-"""Write a city in the RoboCup Rescue legacy binary format (SPEC §8).
+"""Write a city in the RoboCup Rescue legacy binary format.
 
 Used for round-trip tests and to hand a generated city to tools that read the 2006 format.
 Coordinates and lengths are rounded to whole millimetres; ``blockades.lst`` is written in the

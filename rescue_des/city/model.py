@@ -119,7 +119,7 @@ class City:
         return to_networkx(self)
 
     def special_buildings(self) -> np.ndarray:
-        """Refuges and centres: the buildings that do not burn (SPEC §4)."""
+        """Refuges and centres: the buildings that do not burn (docs/model.md, City)."""
         mask = np.zeros(self.n_buildings, dtype=bool)
         for group in (self.refuges, self.fire_stations, self.police_offices, self.ambulance_centres):
             mask[group] = True

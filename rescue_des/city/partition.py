@@ -1,4 +1,4 @@
-"""Police partitions: k-means over path midpoints, one partition per assigned police (SPEC §2).
+"""Police partitions: k-means over path midpoints, one partition per assigned police (docs/model.md, Paths and partitions).
 
 The BELBIC paper gives each police a territory and keeps two or three "free" police who
 roam the whole map; ``free_police`` of them get partition -1. Seeded, so the same scenario

@@ -1,4 +1,4 @@
-"""Paths: the unit the police choose (SPEC §2).
+"""Paths: the unit the police choose (docs/model.md, Paths and partitions).
 
 A path is a maximal chain of roads whose interior nodes have degree 2 in the road graph
 (degree counts roads only, not building entrances). A ring of degree-2 nodes with no

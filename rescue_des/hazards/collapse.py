@@ -1,20 +1,22 @@
-"""Earthquake damage, collapse blockades, buriedness and collapse injuries (SPEC §3, §5).
+"""Earthquake damage, collapse blockades, buriedness and collapse injuries.
+
+The rules and their sources: docs/model.md, Earthquake, Collapse and debris, Burial.
 
 Pure functions of numpy arrays; every random draw comes from the ``numpy.random.Generator``
 passed in, and each function draws a fixed number of variates per element whatever the
 inputs (so two runs with the same seed stay in step even when, say, the intensity differs).
 Lengths are metres.
 
-Modelling choices where SPEC leaves room (each is tested):
+Modelling choices of ours (each is tested; docs/calibration.md):
 
 * **Damage classes** are coded ``NONE=0, SLIGHT=1, MODERATE=2, SEVERE=3, DESTROYED=4``.
 * **Intensity** ``s >= 0`` scales the quake twice, both monotone: (a) the probability of
   each damaged class is multiplied by ``min(s, 1)`` and the rest goes to *none* (a weaker
-  quake damages fewer buildings); (b) the SPEC brokenness (clipped to 0–100; 0 for class
+  quake damages fewer buildings); (b) the brokenness (clipped to 0–100; 0 for class
   *none*, which *RCRS* collapse leaves unbroken — N(0, 5) would break half of the intact
   buildings a little and bury everyone in them) is multiplied
   by ``s`` and clipped to 0–100 again (a weaker quake breaks them less, a stronger one more, saturating at 100). At
-  ``s = 1`` the SPEC table holds exactly; at ``s = 0`` nothing is damaged. The class is drawn
+  ``s = 1`` the RCRS table holds exactly; at ``s = 0`` nothing is damaged. The class is drawn
   by inverse CDF from one uniform per building and brokenness from one standard normal per
   building, so for a fixed seed each building's class and brokenness are non-decreasing in
   ``s``. For ``s > 1`` the class stays the drawn class; only brokenness grows.
@@ -31,30 +33,22 @@ Modelling choices where SPEC leaves room (each is tested):
 * **Clearing rate**: a police removes 10 m² of repair cost per cycle on maps from files, RCRS's
   ``clear.repair.rate`` (``boot/config/clear.cfg``: "square meters per timestep per police
   force"; RCRS's repair cost is a blockade's area in m², as here). On generated cities it is
-  20, ours: the rate the generated city's figures were calibrated and measured with (there the
-  clearing order already moves the score by 9 points). At 10 neither kind of city's police open
-  all their debris within a run (Virtual City's ``blockades.lst`` lays about 31,000 m² on every
-  seed, 310 cycles of clearing for each of its ten police; the default city's quake about
-  40,000 m² on seed 1, 400), so the order decides more. A scenario's ``[police] clear_rate``
-  overrides both (``engine.clear_rate_for``).
+  20, ours: the rate the generated city's figures were calibrated with. A scenario's
+  ``[police] clear_rate`` overrides both (``engine.clear_rate_for``; the probes:
+  docs/findings/calibration-probes.md, "Clearing rate").
 * **Passable**: ``width − block ≥ passage_width`` (the scenario's ``[disaster] passage_width``,
-  3 m by default; the function's own default is SPEC's example of 2 m), and a road with no block
+  3 m by default; the function's own default is 2 m), and a road with no block
   at all is always passable (some legacy roads are narrower than that and must stay usable).
   ``[disaster] passage = "lanes"`` takes RCRS legacy traffic's rule on maps that record lanes
-  (legacy ``road.bin``): a road passes while one of its lanes stays free (``passable``). On
-  Virtual City's ``blockades.lst`` both rules shut the same 253 roads at the start; they differ
-  while a road is cleared (the lane rule opens a 3 m road of one lane each way at half its
-  block, the width rule once it is clear). Not the default: the same kind of world (README,
-  calibration notes), and every vc2006 figure would move.
+  (legacy ``road.bin``): a road passes while one of its lanes stays free (``passable``). Not
+  the default (docs/findings/calibration-probes.md, "Passage: the lane rule").
 * **Buriedness bands**: partial ``0 < b ≤ 25``, half ``25 < b ≤ 50``, all ``b > 50``;
   brokenness 0 never buries. A buried person gets exactly the table value.
 * **Injuries** follow the *RCRS* misc simulator (``misc.injury.*``): everyone inside a building
   with brokenness > 0 draws a collapse injury by material (:func:`initial_injury`), the newly
   buried also a bury injury (:func:`bury_injury`), and everyone inside a burning building a fire
   injury every cycle (:func:`fire_injury`). Rescue agents take 0.2 × d₀ truncated to an integer
-  (fire: brigades only). An earlier version scaled d₀ and the critical probability by the
-  buriedness band (up to 4×); *RCRS* keeps one table for every degree, and the scaling made
-  seriously hurt civilians die by cycle ~110 whoever came for them.
+  (fire: brigades only). *RCRS* keeps one table for every degree of collapse, and so does this.
 """
 
 from __future__ import annotations
@@ -66,7 +60,7 @@ NONE, SLIGHT, MODERATE, SEVERE, DESTROYED = 0, 1, 2, 3, 4
 CLASS_NAMES = ("none", "slight", "moderate", "severe", "destroyed")
 
 #: p(class) per material (rows wood, steel, concrete), columns in class code order
-#: none, slight, moderate, severe, destroyed (SPEC §3 lists them destroyed-first).
+#: none, slight, moderate, severe, destroyed (RCRS ``collapse.cfg`` lists them destroyed-first).
 DAMAGE_PROBABILITIES = np.array(
     [
         [0.40, 0.10, 0.15, 0.15, 0.20],  # wood
@@ -236,7 +230,7 @@ GENERATED_CITY_CLEAR_RATE = 20.0
 
 
 def repair_cost(block_width: np.ndarray, blocked_length: np.ndarray) -> np.ndarray:
-    """Repair cost in m²: block width × the length of road the debris covers (SPEC §3)."""
+    """Repair cost in m²: block width × the length of road the debris covers (docs/model.md, Collapse and debris)."""
     return np.asarray(block_width, dtype=float) * np.asarray(blocked_length, dtype=float)
 
 
@@ -285,7 +279,7 @@ def buriedness(material: np.ndarray, brokenness: np.ndarray, rng: np.random.Gene
     """Buriedness (int) per person inside, from their building's material and brokenness.
 
     Buried with probability 1.0 (wood) or 0.008 (steel, concrete) when brokenness > 0;
-    a buried person gets the SPEC table value for the brokenness band. One uniform per person.
+    a buried person gets the table value for the brokenness band. One uniform per person.
     """
     material = np.asarray(material, dtype=np.int64)
     band = _band(brokenness)

@@ -1,4 +1,4 @@
-"""Building fires as arrays: burning, radiation to neighbours, losses, water (SPEC §4).
+"""Building fires as arrays: burning, radiation to neighbours, losses, water (docs/model.md, Fire).
 
 One cycle (60 s) is :func:`step`: a handful of vector operations and one sparse
 matrix-vector product, with no loop over buildings. Every function returns a new
@@ -14,20 +14,15 @@ The energy balance of a cycle, in this order:
    its energy. Building ``j`` receives ``absorbed_share × Σᵢ Wᵢⱼ × radiationᵢ``
    (:func:`neighbour_weights`; ``absorbed_share`` is 1 by default, a second knob to slow
    spread); the part of a row's radiation its weights do not cover goes to the sky, lost.
-3. **Air**: each building then loses ``air_loss`` of its energy to the air. RCRS keeps 0.86
-   of an air cell's energy per cycle and lets the rest heat other buildings; without the air
-   grid that is one lumped loss, and ``air_loss`` is the constant calibrated with
-   ``bench/calibrate_fire.py`` so that a few fire points grow to a visible share of a
-   ~1,300-building city in 300 cycles without consuming it by cycle 50. With walls one floor
-   high (RCRS) that is 0.075 on the RoboCup 2006 Virtual City (``FireParams``; five fire points
-   left alone burn the city, brigades that arrive early contain them, late ones do not) and
-   :data:`GENERATED_CITY_AIR_LOSS` = 0.07 on our generated cities: their footprints are about
-   nine times RCRS maps' (median ground area 517 m² against 58 m² on Virtual City and 64 m² on
-   Kobe) and a sixth of them are steel or concrete, so at 0.075 their fire points die out
-   unattended (5–9 buildings burnt, seeds 1–4) and at 0.07 they burn 345–610 by cycle 300.
-   A scenario's ``[fire] air_loss`` overrides both.
+3. **Air**: each building then loses ``air_loss`` of its energy to the air. RCRS moves heat
+   through a grid of air cells (``resq-fire.energy_loss``); without the grid that is one lumped
+   loss, ours, calibrated (``bench/calibrate_fire.py``) so that a few fire points left alone
+   spread over a city in a run without consuming it early: 0.075 on RCRS maps (``FireParams``)
+   and :data:`GENERATED_CITY_AIR_LOSS` = 0.07 on generated cities, whose far larger footprints
+   spread fire less. A scenario's ``[fire] air_loss`` overrides both. The measurements behind
+   it: docs/findings/calibration-probes.md, "Heat lost to the air".
 
-Choices where SPEC is open:
+Choices of ours (docs/calibration.md):
 
 * Non-flammable buildings (refuges, centres, and any with zero volume) never ignite and
   hold no energy: what reaches them is absorbed and lost (they shade the buildings behind).
@@ -73,7 +68,7 @@ GENERATED_CITY_AIR_LOSS = 0.07
 
 @dataclass(frozen=True)
 class FireParams:
-    """Every number of the fire model (SPEC §4, *RCRS* resq-fire defaults)."""
+    """Every number of the fire model: *RCRS* resq-fire's, or ours (docs/model.md, Fire)."""
 
     floor_height: float = 3.0  # m; volume = ground area × floors × floor_height
     walls_all_floors: bool = False  # radiating walls one floor high (RCRS), or as high as the building

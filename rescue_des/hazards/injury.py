@@ -1,4 +1,4 @@
-"""Damage and health of people, one cycle at a time (SPEC §5, *RCRS* misc simulator).
+"""Damage and health of people, one cycle at a time (docs/model.md, Injuries and health; *RCRS* misc simulator).
 
 Each human carries three damage rates ``d`` (collapse, bury, fire: the HP lost per cycle
 to each cause) and an integer HP (10000 at start). Injuries *add* to a rate: a collapse and
@@ -29,7 +29,7 @@ COLLAPSE, BURY, FIRE = 0, 1, 2
 
 @dataclass(frozen=True)
 class InjuryParams:
-    """The damage growth laws (SPEC §5, *RCRS* misc config)."""
+    """The damage growth laws (*RCRS* misc config: docs/model.md, Injuries and health)."""
 
     collapse_k: float = 2.5e-4  # quadratic growth of collapse damage
     collapse_l: float = 0.01  # linear growth of collapse damage

@@ -33,7 +33,7 @@ class RescueParallelEnv(EpisodeEnv, ParallelEnv):
     ``action_mask`` (K,) int8, 1 for a row that holds a candidate; ``position`` (2,) where the
     police is, metres; ``cycle`` (1,). Action: a row (``Discrete(K)``), masked.
 
-    Rewards (``reward=``): ``"prl"`` the PRL reward of each path the police opened (SPEC §11:
+    Rewards (``reward=``): ``"prl"`` the PRL reward of each path the police opened (docs/model.md, Learning:
     requesters + other agents that passed + ½ per civilian in the 20 cycles after), in the step in
     which the engine settles it, as the learners get it; ``"score"`` the change of the legacy
     score over the step (the same for every police: summed over a police's steps, the change

@@ -1,4 +1,4 @@
-"""BELBIC: brain emotional learning of the eight path coefficients (papers/belbic-police-learning.txt).
+"""BELBIC: brain emotional learning of the eight path coefficients (the BELBIC paper, eqs. 2–9).
 
 One emotional unit per coefficient αᵢ, fed the sensory input of the last decision (eq. 9) and
 the emotional cue EC of the police's own cycles (eqs. 7–8); equations 2–6 learn the gains and

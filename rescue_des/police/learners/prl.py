@@ -1,8 +1,8 @@
-"""PRL: parametric reinforcement learning of the eight path coefficients (papers/prl-police-learning.txt §2.2).
+"""PRL: parametric reinforcement learning of the eight path coefficients (the PRL paper, §2.2).
 
 The action evaluation function is V(s, a) = Σₖ αₖ Pₖ(s) (§2.2.1, eq. 1; the police's
 V = Σ αᵢ c_ik), αₖ = 1 at the start. When the reward R of a decision is known (§2.2.2, eq. 2,
-read from its text as SPEC §11 does):
+as we read its text; the equation itself is not legible in our copy):
 
     Δαₖ = γ · R · sign(V) · αₖ Pₖ / V
 
