@@ -34,15 +34,41 @@ app = typer.Typer(
 )
 map_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="Inspect and draw city maps.")
 scenario_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="Scenario files: schema and validation.")
+maps_app = typer.Typer(
+    no_args_is_help=True, rich_markup_mode=None, help="The RoboCup Rescue server's maps: list, fetch (SHA-256 checked)."
+)
 app.add_typer(map_app, name="map")
 app.add_typer(scenario_app, name="scenario")
+app.add_typer(maps_app, name="maps")
 
 Scenario_ = Annotated[
     Path | None,
-    typer.Argument(metavar="SCENARIO", help="Scenario .toml or map folder (default: the embedded Virtual City)"),
+    typer.Argument(
+        metavar="SCENARIO",
+        help="Scenario .toml, map folder, or a shipped scenario's name (rescue-des scenario list; default: the embedded Virtual City)",
+    ),
 ]
 Cycles = Annotated[
     int | None, typer.Option(metavar="N", help=f"Cycles per run, 1-{MAX_CYCLES:,} (default: the scenario's).")
+]
+MAP_DIR_HELP = (
+    "A folder that holds map folders, searched for a scenario's [map] path (repeatable; also $RESCUE_DES_MAPS)."
+)
+
+
+def _add_map_dirs(folders: list[Path] | None) -> list[Path] | None:
+    """--map-dir, before the command or after it: the folders go first on the map search path."""
+    from rescue_des.city.mapsearch import add_search_dirs
+
+    for folder in folders or []:
+        if not folder.is_dir():
+            raise UsageError(f"--map-dir: {folder}: not a folder")
+    add_search_dirs(folders or [])
+    return folders
+
+
+MapDirs = Annotated[
+    list[Path] | None, typer.Option("--map-dir", metavar="DIR", callback=_add_map_dirs, help=MAP_DIR_HELP)
 ]
 
 
@@ -67,12 +93,7 @@ def _root(
     ] = None,
 ) -> None:
     """Earthquake response simulator with learning police."""
-    from rescue_des.city.mapsearch import add_search_dirs
-
-    for folder in map_dir or []:
-        if not folder.is_dir():
-            raise UsageError(f"--map-dir: {folder}: not a folder")
-    add_search_dirs(map_dir or [])
+    _add_map_dirs(map_dir)
 
 
 def _bounded(option: str, value: int | None, low: int, high: int) -> None:
@@ -150,6 +171,7 @@ def run_cmd(
         Path | None, typer.Option("--mcap", metavar="FILE.mcap", help="Write the MCAP recording here.")
     ] = None,
     no_record: Annotated[bool, typer.Option("--no-record", help="Write no recording.")] = False,
+    map_dir: MapDirs = None,
 ) -> None:
     """Run one simulation and print its score (a table, or --json)."""
     from rescue_des.atomic import check_output_file
@@ -257,6 +279,7 @@ def learn_cmd(
     force: Force = False,
     record: Record = "last",
     cycles: Cycles = None,
+    map_dir: MapDirs = None,
 ) -> None:
     """A learning chain: each run starts from the coefficients the previous one ended with."""
     from rescue_des.atomic import check_output_folder
@@ -313,7 +336,9 @@ def reproduce_cmd(
     scheduler: Annotated[
         str | None, typer.Option(metavar="ADDRESS", help="Dask scheduler address, or 'local' for a LocalCluster.")
     ] = None,
-    out: Annotated[Path | None, typer.Option(metavar="DIR", help="Folder for table.md, results.json, plots.")] = None,
+    out: Annotated[
+        Path | None, typer.Option(metavar="DIR", help="Folder for table.md, results.json, plots (default: out/PAPER).")
+    ] = None,
     record: Record = "last",
     cycles: Cycles = None,
     resume: Resume = False,
@@ -322,6 +347,7 @@ def reproduce_cmd(
         int,
         typer.Option(metavar="N", help="Seeds on which each learner's final α is placed in the landscape (0: skip)."),
     ] = 10,
+    map_dir: MapDirs = None,
 ) -> None:
     """Reproduce a paper's table: our figures beside the paper's (labelled)."""
     from rescue_des.atomic import check_output_folder
@@ -389,6 +415,7 @@ def landscape_cmd(
     ] = Path("out/landscape"),
     resume: Annotated[bool, typer.Option(help="Keep the runs already in --out/runs.jsonl and do the rest.")] = False,
     force: Annotated[bool, typer.Option(help="Replace the landscape already in --out.")] = False,
+    map_dir: MapDirs = None,
 ) -> None:
     """Fixed α vectors on the same seeds, ranked, each against uniform paired: is there anything to learn here?"""
     from rescue_des.atomic import check_output_folder
@@ -479,6 +506,7 @@ def view_cmd(
 def map_info_cmd(
     target: Scenario_ = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    map_dir: MapDirs = None,
 ) -> None:
     """Counts and size of a map: nodes, roads, paths, buildings, population, blockades."""
     from rescue_des.city.summary import map_info
@@ -508,6 +536,7 @@ def _lanes(scenario, prepared):
 def map_render_cmd(
     target: Scenario_ = None,
     out: Annotated[Path, typer.Option("--out", metavar="FILE.png", help="PNG file to write.")] = ...,
+    map_dir: MapDirs = None,
 ) -> None:
     """Draw roads by width, buildings, refuges, blocked roads and police partitions to a PNG."""
     from rescue_des.atomic import check_output_file
@@ -534,16 +563,109 @@ def scenario_schema_cmd() -> None:
 
 
 @scenario_app.command("check")
-def scenario_check_cmd(file: Annotated[Path, typer.Argument(metavar="FILE", help="Scenario .toml")]) -> None:
+def scenario_check_cmd(
+    file: Annotated[Path, typer.Argument(metavar="FILE", help="Scenario .toml (or a shipped scenario's name)")],
+    map_dir: MapDirs = None,
+) -> None:
     """Validate a scenario file and the map it names."""
     from rescue_des.city.load import load_city
     from rescue_des.scenario import load_scenario
+    from rescue_des.scenarios_index import by_name
     from rescue_des.scripts import check_script
 
-    scenario = load_scenario(file)
+    scenario = load_scenario(by_name(file) or file)
     city = load_city(scenario)
     check_script(scenario, city)  # what a run checks before it starts
     print(f"{file}: ok ({scenario.map.format} map, {city.n_buildings} buildings, {city.n_roads} roads)")
+
+
+@scenario_app.command("list")
+def scenario_list_cmd(
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON list.")] = False,
+    map_dir: MapDirs = None,
+) -> None:
+    """The shipped scenarios (run one by name: rescue-des run NAME) and whether their maps are found."""
+    from rescue_des.scenarios_index import listing, shipped_dir
+
+    rows = listing()
+    if as_json:
+        print(json.dumps(rows))
+        return
+    print(f"Shipped scenarios ({shipped_dir()}); run one by name, e.g. rescue-des run {rows[0]['name']}:")
+    for row in rows:
+        if row["map"] == "generated":
+            where = "generated city"
+        elif row["found"]:
+            where = f"{row['map']} map {row['map_path']}, found at {row['found']}"
+        else:
+            where = f"{row['map']} map {row['map_path']}, not found (--map-dir, or rescue-des maps fetch)"
+        print(f"  {row['name']:<16} {row['description'] or '-'}")
+        print(f"  {'':<16} {where}")
+
+
+@maps_app.command("list")
+def maps_list_cmd(
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    map_dir: MapDirs = None,
+) -> None:
+    """The maps that can be fetched, which are installed, and the map search path."""
+    from rescue_des.city.fetch import listing, load_manifest, size_text
+
+    info = listing(load_manifest())
+    if as_json:
+        print(json.dumps(info))
+        return
+    print(f"RoboCup Rescue server maps (rescue-des maps fetch NAME installs one into {info['target']}):")
+    for row in info["maps"]:
+        if row["installed"] is None:
+            state = "not installed"
+        elif row["differs"] is None:
+            state = f"installed at {row['installed']}"
+        else:
+            state = f"at {row['installed']}, not the pinned files ({row['differs']})"
+        print(f"  {row['name']:<20} {row['format']:<7} {size_text(row['bytes']):>9}  {state}")
+        if row["note"]:
+            print(f"  {'':<20} {row['note']}")
+    if info["local"]:
+        print("Other maps on the search path:")
+        for row in info["local"]:
+            print(f"  {row['name']:<20} {row['format']:<7} {'':>9}  {row['installed']}")
+    print("Map search path (--map-dir, $RESCUE_DES_MAPS, ./maps, the user's map folder, ../shared/maps):")
+    for folder in info["search_path"]:
+        print(f"  {folder}")
+
+
+@maps_app.command("fetch")
+def maps_fetch_cmd(
+    names: Annotated[
+        list[str], typer.Argument(metavar="NAME", help="Map names (rescue-des maps list), e.g. VC-legacy")
+    ],
+    force: Annotated[bool, typer.Option(help="Replace a folder of that name that is not the pinned map.")] = False,
+    base_url: Annotated[
+        str | None,
+        typer.Option(
+            metavar="URL",
+            help="Download from this mirror (default: $RESCUE_DES_MAPS_URL, else the server's repository).",
+        ),
+    ] = None,
+    map_dir: MapDirs = None,
+) -> None:
+    """Download maps of the RoboCup Rescue server repository at a pinned commit, SHA-256 checked, into
+    the first --map-dir / $RESCUE_DES_MAPS folder, else the user's map folder."""
+    from rescue_des.city.fetch import base_url as check_base
+    from rescue_des.city.fetch import fetch, load_manifest, resolve, size_text, target_root
+
+    maps = load_manifest()
+    entries = [resolve(name, maps) for name in names]  # every name known before anything is downloaded
+    check_base(base_url)
+    for entry in entries:
+        folder, fetched = fetch(entry, target_root(), base_url, force=force)
+        if fetched:
+            print(
+                f"{entry.name}: {len(entry.files)} files, {size_text(entry.size)}, SHA-256 checked, installed at {folder}"
+            )
+        else:
+            print(f"{entry.name}: already installed at {folder} (the pinned files)")
 
 
 def _reach_scheduler(scheduler: str | None) -> None:

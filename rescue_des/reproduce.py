@@ -18,8 +18,10 @@ from rescue_des.experiment_plots import alpha_trajectory, learning_curve, method
 from rescue_des.experiments import ChainSpec, check_chain_folder, execute, paired, welch
 from rescue_des.papers import BELBIC_TABLE_I, PRL_TABLES
 from rescue_des.scenario import Scenario, load_scenario
+from rescue_des.scenarios_index import shipped_dir, shipped_path
 
-REPO_SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+#: the shipped scenarios (the checkout's scenarios/, or the installed package's rescue_des/scenarios)
+REPO_SCENARIOS = shipped_dir()
 PRL_METHODS = (
     ("expert", "expert", None),
     ("uniform", "uniform", None),
@@ -37,27 +39,22 @@ PAPER_SCENARIOS = {
 PAPERS_MAP = "vc-legacy"
 
 
-def _scenario_or_default(path: Path | None, fallback: str) -> Scenario:
-    if path is not None:
-        return load_scenario(path)
-    shipped = REPO_SCENARIOS / fallback
-    return load_scenario(shipped) if shipped.exists() else load_scenario(None)
-
-
 def papers_scenarios(paper: str) -> tuple[list[Scenario], str]:
     """The paper's scenarios, and one line saying which map they run on and why."""
     from rescue_des.city.mapsearch import MAPS_ENV, candidates, find_map_folder
 
     on_map, stand_in = PAPER_SCENARIOS[paper]
-    found = find_map_folder(REPO_SCENARIOS, PAPERS_MAP)
-    if found is not None and all((REPO_SCENARIOS / name).exists() for name in on_map):
-        scens = [load_scenario(REPO_SCENARIOS / name) for name in on_map]
+    folder = shipped_dir()
+    found = find_map_folder(folder, PAPERS_MAP)
+    if found is not None:
+        scens = [load_scenario(shipped_path(name)) for name in on_map]
         return scens, f"On the papers' own map: {PAPERS_MAP} (RoboCup 2006 Virtual City) found at {found}."
-    looked = ", ".join(str(c) for c in candidates(REPO_SCENARIOS, PAPERS_MAP))
-    scens = [_scenario_or_default(None, name) for name in stand_in]
+    looked = ", ".join(str(c) for c in candidates(folder, PAPERS_MAP))
+    # never the embedded default in their place: the stand-ins are the papers' settings
+    scens = [load_scenario(shipped_path(name)) for name in stand_in]
     return scens, (
         f"On the generated stand-in: the papers' map {PAPERS_MAP} was not found (looked in {looked}; "
-        f"--map-dir DIR or ${MAPS_ENV} points to it)."
+        f"--map-dir DIR or ${MAPS_ENV} points to it, or `rescue-des maps fetch VC-legacy` downloads it)."
     )
 
 

@@ -101,9 +101,22 @@ def map_folder(scenario: Scenario) -> Path:
     looked = ", ".join(str(c) for c in places)
     raise ScenarioError(
         f"key map.path: map folder {scenario.map.path!r} not found (looked in {looked}); "
-        f"give --map-dir FOLDER or set {MAPS_ENV}",
+        f"give --map-dir FOLDER or set {MAPS_ENV}{fetch_hint(scenario.map.path)}",
         path=scenario.source or scenario.name,
     )
+
+
+def fetch_hint(folder: str | Path) -> str:
+    """The end of a missing map's line: the command that downloads it, when it is a map that can be fetched."""
+    from rescue_des.city.fetch import FetchError, load_manifest, resolve
+
+    if len(Path(folder).parts) != 1:  # a fetched map is a folder of its own on the search path
+        return ""
+    try:
+        entry = resolve(str(folder), load_manifest())
+    except FetchError:
+        return ""
+    return f", or `rescue-des maps fetch {entry.name}` downloads it"
 
 
 def keep_population(city: City, scenario: Scenario) -> City:
@@ -126,10 +139,16 @@ def keep_population(city: City, scenario: Scenario) -> City:
 
 def scenario_at(target: str | Path | None) -> Scenario:
     """What the command line means by a scenario: a scenario file, a map folder (the default
-    scenario on that map, named after the folder), or None (the embedded default). A file of a
-    map folder, or any other file that is not ``.toml``, is refused naming what was expected."""
+    scenario on that map, named after the folder), a shipped scenario's name (``vc2006``, when no
+    file or folder here has that name), or None (the embedded default). A file of a map folder, or
+    any other file that is not ``.toml``, is refused naming what was expected."""
     if target is None:
         return default_scenario()
+    from rescue_des.scenarios_index import by_name
+
+    shipped = by_name(target)
+    if shipped is not None:
+        return load_scenario(shipped)
     target = Path(target)
     if target.is_dir():
         fmt = detect_format(target)
