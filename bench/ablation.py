@@ -10,11 +10,11 @@ mean, the standard deviation and the civilians alive. A comparison runs all side
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 import numpy as np
 
 from rescue_des import load_scenario, run
+from rescue_des.city.mapsearch import find_map_folder
 from rescue_des.scenario import parse_scenario
 
 MODES = (
@@ -31,7 +31,10 @@ def main() -> None:
     ap.add_argument("scenarios", nargs="*", help="scenario files (default: the embedded city)")
     ap.add_argument("--seeds", default="1,2,3,4,5")
     ap.add_argument(
-        "--kobe", nargs="?", const=str(Path(__file__).resolve().parents[2] / "shared" / "maps" / "kobe-legacy")
+        "--kobe",
+        nargs="?",
+        const=str(find_map_folder(".", "kobe-legacy") or "kobe-legacy"),
+        help="also Kobe (a folder; default: found on the map search path)",
     )
     args = ap.parse_args()
     seeds = [int(s) for s in args.seeds.split(",")]

@@ -35,6 +35,8 @@ import sys
 from pathlib import Path
 from typing import NoReturn
 
+from rescue_des.city.mapsearch import find_map_folder
+
 CASE = r"""
 import json, resource, sys, time
 from rescue_des import load_scenario, run
@@ -167,7 +169,11 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=1, help="times over the whole list of cases, interleaved")
     ap.add_argument("--big", action="store_true", help="add the 50,000-building city with ~3,000 humans")
     ap.add_argument("--physics", action="store_true", help="add 1,000/5,000/20,000 buildings with nobody responding")
-    ap.add_argument("--kobe", default=str(Path(__file__).resolve().parents[2] / "shared" / "maps" / "kobe-legacy"))
+    ap.add_argument(
+        "--kobe",
+        default=str(find_map_folder(".", "kobe-legacy") or "kobe-legacy"),
+        help="the Kobe map folder (default: found on the map search path)",
+    )
     ap.error = lambda message: refuse(f"bench_engine.py: {message}")  # one line, not usage and error
     args = ap.parse_args()
     if args.rounds < 1 or args.repeat < 1:

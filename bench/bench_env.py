@@ -19,11 +19,12 @@ from pathlib import Path
 import numpy as np
 
 from rescue_des import load_scenario
+from rescue_des.city.mapsearch import find_map_folder
 from rescue_des.engine import Simulation
 from rescue_des.rl import RescueParallelEnv
 from rescue_des.rl.episode import prepare
 
-KOBE = Path(__file__).resolve().parents[2] / "shared" / "maps" / "kobe-legacy"
+KOBE = find_map_folder(".", "kobe-legacy") or Path("kobe-legacy")  # on the map search path
 
 
 def clock() -> tuple[float, float]:
@@ -83,7 +84,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--cycles", type=int, default=300)
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--kobe", action="store_true", help="also the Kobe map from ../shared/maps")
+    ap.add_argument("--kobe", action="store_true", help="also the Kobe map (kobe-legacy, found on the map search path)")
     args = ap.parse_args()
     cases = [("default", load_scenario(None))]
     if args.kobe:

@@ -1,4 +1,8 @@
-"""Shared fixtures: the sample maps (skipped with a reason where absent) and a tiny hand-made city."""
+"""Shared fixtures: the sample maps (skipped with a reason where absent) and a tiny hand-made city.
+
+The sample maps are the RoboCup Rescue server's Kobe, 2006 Virtual City and GML test map, found on
+the map search path (``$RESCUE_DES_MAPS``, ``./maps``, the user's map folder, ``../shared/maps``).
+"""
 
 from __future__ import annotations
 
@@ -10,25 +14,43 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from rescue_des.city.mapsearch import search_dirs
 from rescue_des.city.model import City, Population
 
 REPO = Path(__file__).resolve().parents[1]
-SHARED_MAPS = REPO.parent / "shared" / "maps"
+SAMPLE_NAMES = ("kobe-legacy", "vc-legacy", "test-gml")
+
+
+def _sample_maps() -> Path:
+    """The first folder of the map search path that holds a sample map (``maps`` when none does)."""
+    for folder in search_dirs():
+        if any((folder / name).is_dir() for name in SAMPLE_NAMES):
+            return folder.resolve()
+    return Path("maps").resolve()
+
+
+SAMPLE_MAPS = _sample_maps()
+
+
+@pytest.fixture(autouse=True)
+def no_user_maps(tmp_path_factory, monkeypatch):
+    """A developer's own fetched maps (the user's map folder) never change what a test runs on."""
+    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path_factory.mktemp("xdg")))
 
 
 @pytest.fixture
 def kobe_dir() -> Path:
-    path = SHARED_MAPS / "kobe-legacy"
+    path = SAMPLE_MAPS / "kobe-legacy"
     if not (path / "node.bin").exists():
-        pytest.skip(f"{path} not found (the shared sample maps are not beside this checkout)")
+        pytest.skip(f"{path} not found (no sample maps on the map search path)")
     return path
 
 
 @pytest.fixture
 def gml_dir() -> Path:
-    path = SHARED_MAPS / "test-gml"
+    path = SAMPLE_MAPS / "test-gml"
     if not (path / "map.gml").exists():
-        pytest.skip(f"{path} not found (the shared sample maps are not beside this checkout)")
+        pytest.skip(f"{path} not found (no sample maps on the map search path)")
     return path
 
 

@@ -221,11 +221,11 @@ def test_clear_rate_by_map_kind(default):
 
 
 def test_a_map_from_files_clears_at_rcrs_rate():
-    from tests.conftest import SHARED_MAPS
+    from tests.conftest import SAMPLE_MAPS
 
-    gml = SHARED_MAPS / "test-gml"
+    gml = SAMPLE_MAPS / "test-gml"
     if not gml.exists():
-        pytest.skip(f"{gml} not found (the shared sample maps are not beside this checkout)")
+        pytest.skip(f"{gml} not found (no sample maps on the map search path)")
     from rescue_des.city.load import scenario_at
 
     sim = Simulation(scenario_at(gml), seed=1, cycles=1)  # a map folder: the default scenario on it

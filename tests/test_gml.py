@@ -11,8 +11,9 @@ import pytest
 from rescue_des.city.gml import load_gml, looks_like_degrees
 from rescue_des.city.model import City
 from rescue_des.errors import MapFormatError
+from tests.conftest import SAMPLE_MAPS
 
-SAMPLE = Path(__file__).resolve().parents[1].parent / "shared" / "maps" / "test-gml"
+SAMPLE = SAMPLE_MAPS / "test-gml"
 
 HEADER = (
     '<?xml version="1.0" encoding="UTF-8"?>\n'
@@ -167,7 +168,7 @@ def load_error(folder: Path) -> str:
 @pytest.fixture(scope="module")
 def sample() -> City:
     if not (SAMPLE / "map.gml").exists():
-        pytest.skip("../shared/maps/test-gml not found")
+        pytest.skip(f"{SAMPLE} not found (no sample maps on the map search path)")
     return load_gml(SAMPLE)
 
 

@@ -7,7 +7,7 @@ from dataclasses import replace
 import networkx as nx
 import numpy as np
 import pytest
-from conftest import SHARED_MAPS
+from conftest import SAMPLE_MAPS
 
 from rescue_des import load_scenario
 from rescue_des.city.graph_export import to_networkx
@@ -45,9 +45,9 @@ def test_default_city_round_trip():
 
 @pytest.mark.parametrize("name", ["kobe-legacy", "vc-legacy", "test-gml"])
 def test_sample_map_round_trip(name):
-    folder = SHARED_MAPS / name
+    folder = SAMPLE_MAPS / name
     if not folder.is_dir():
-        pytest.skip(f"{folder} not found (the shared sample maps are not beside this checkout)")
+        pytest.skip(f"{folder} not found (no sample maps on the map search path)")
     city = load_map_dir(folder)
     prepared = prepare_city(city, free_police=0, seed=0)
     own = city.initial_block_width if city.initial_block_width is not None else np.zeros(city.n_roads)
@@ -86,20 +86,20 @@ def test_block_of_the_wrong_shape_is_refused(tiny_city):
         to_networkx(tiny_city, block=np.zeros(3))
 
 
-def test_the_readme_networkx_example_prints_what_the_readme_says():
-    """The README's snippet, run as it is written; its comment gives the figure it prints."""
+def test_the_documented_networkx_example_prints_what_the_page_says():
+    """The Getting started page's snippet, run as it is written; its comment gives the figure it prints."""
     import contextlib
     import io
     import re
     from pathlib import Path
 
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
-    section = readme[readme.index("### For your own analysis: networkx") :]
+    page = (Path(__file__).resolve().parents[1] / "docs" / "getting-started.md").read_text(encoding="utf-8")
+    section = page[page.index("### The city as a networkx graph") :]
     code = section[section.index("```python") + len("```python") : section.index("```", section.index("```python") + 9)]
     claimed = re.search(r"#\s*(\d+)\s*$", code.strip()).group(1)
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
-        exec(compile(code, "README.md", "exec"), {})
+        exec(compile(code, "getting-started.md", "exec"), {})
     assert out.getvalue().split()[0] == claimed, out.getvalue()
 
 

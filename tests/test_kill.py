@@ -118,7 +118,7 @@ def test_killed_learn_leaves_old_or_new_files_and_resume_finishes_the_chain(tmp_
 
 
 # the generated stand-in named outright: without it, reproduce takes the papers' map wherever the
-# map search finds it (RESCUE_DES_MAPS, or ../shared/maps beside the working folder), the fixture not
+# map search finds it (docs/getting-started.md, the map search path), the fixture not
 STAND_IN = REPO_SCENARIOS / "belbic_vc.toml"
 REPRODUCE = ["reproduce", "belbic", "--scenario", str(STAND_IN), "--runs", "4", "--cycles", "60", "--jobs", "2"]
 REPRODUCE += ["--record", "none", "--out", "b"]

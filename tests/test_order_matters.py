@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from rescue_des.landscape import Cell, landscape_seeds, reference_rows, run_cell
-from tests.conftest import REPO, SHARED_MAPS
+from tests.conftest import REPO, SAMPLE_MAPS
 
 ORDER_SEEDS = (6, 9)  # the 7th and 10th seed of `rescue-des landscape scenarios/vc2006.toml`
 FIRE_SEED = 2  # the 3rd: the fire escapes when the police stand still
@@ -24,8 +24,8 @@ FIRE_SEED = 2  # the 3rd: the fire escapes when the police stand still
 
 @pytest.fixture(scope="module")
 def outcomes() -> dict[str, dict[int, dict]]:
-    if not (SHARED_MAPS / "vc-legacy" / "node.bin").exists():
-        pytest.skip(f"{SHARED_MAPS / 'vc-legacy'} not found (the shared sample maps are not beside this checkout)")
+    if not (SAMPLE_MAPS / "vc-legacy" / "node.bin").exists():
+        pytest.skip(f"{SAMPLE_MAPS / 'vc-legacy'} not found (no sample maps on the map search path)")
     from rescue_des.scenario import load_scenario
 
     scen = load_scenario(REPO / "scenarios" / "vc2006.toml")
