@@ -2,7 +2,7 @@
 
 The city is the generated default (``city.generate``, ~1,300 buildings, ~600 roads) with 30
 agents (10 fire brigades, 10 police, 10 ambulance teams) and 70 civilians; the events come from
-``record.synthetic``. Each sink gets the same, pre-built stream, so the times are the sinks'
+``tests/synthetic.py``. Each sink gets the same, pre-built stream, so the times are the sinks'
 own. Prints one row per sink: events, wall seconds, events per second, file size.
 
     .venv/bin/python bench/bench_recording_sinks.py [--cycles 300] [--out DIR] [--keep]
@@ -11,6 +11,7 @@ own. Prints one row per sink: events, wall seconds, events per second, file size
 from __future__ import annotations
 
 import argparse
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -21,8 +22,10 @@ from rescue_des.city.generate import CityParams, generate_city
 from rescue_des.city.prepared import prepare_city
 from rescue_des.record.mcap_sink import McapSink
 from rescue_des.record.rerun_sink import RerunSink
-from rescue_des.record.synthetic import human_kinds, synthetic_events, synthetic_meta
-from rescue_des.world import POLICE_FORCE
+from rescue_des.world import CIVILIAN, POLICE_FORCE
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the checkout's root: its tests/
+from tests.synthetic import human_kinds, synthetic_events, synthetic_meta
 
 
 def main() -> None:
@@ -39,7 +42,7 @@ def main() -> None:
     police = np.flatnonzero(kind == POLICE_FORCE)
     events = list(synthetic_events(prepared, cycles=args.cycles, seed=args.seed))
     meta = synthetic_meta("bench", args.seed, args.cycles)
-    agents = int(np.count_nonzero(kind != 0))
+    agents = int(np.count_nonzero(kind != CIVILIAN))
     print(
         f"city: {city.n_buildings} buildings, {city.n_roads} roads, {prepared.paths.n_paths} paths, "
         f"{agents} agents + {len(kind) - agents} civilians; {args.cycles} cycles, {len(events)} events "

@@ -18,13 +18,13 @@ from dataclasses import replace
 
 import numpy as np
 
-from rescue_des import load_scenario
+from rescue_des import engine, load_scenario
 from rescue_des.city.load import load_city
 from rescue_des.city.prepared import prepare_city
 from rescue_des.engine import Simulation, fire_params_for
 
 
-def ladder_cell(scenario, city, building: int, delay: int, brigades: int, cycles: int, params=None) -> int:
+def ladder_cell(scenario, city, building: int, delay: int, brigades: int, cycles: int) -> int:
     """Buildings ever on fire when ``brigades`` wake at cycle ``delay`` beside one burning building."""
     entrance = int(city.building_entrance[building])
     z = np.zeros(0, np.int64)
@@ -39,9 +39,9 @@ def ladder_cell(scenario, city, building: int, delay: int, brigades: int, cycles
     one = replace(city, population=pop, initial_block_width=None)
     quiet = {"disaster.intensity": 0.0, "disaster.random_ignition_rate": 0.0}  # that one fire alone
     scen = scenario.with_changes(**quiet, **{"run.agents_start_cycle": delay})
-    sim = Simulation(scen, seed=1, cycles=cycles, prepared=prepare_city(one, 0, seed=1), fire_params=params)
+    sim = Simulation(scen, seed=1, cycles=cycles, prepared=prepare_city(one, 0, seed=1))
     sim.run()
-    f = sim.fire_state.fieryness
+    f = sim.world.fire_state.fieryness
     return int(np.count_nonzero((f != 0) & (f != 4)))
 
 
@@ -58,6 +58,7 @@ def main() -> None:
     scenario = load_scenario(args.scenario)
     figures = {k: float(v) for k, v in (kv.split("=") for kv in args.set)}
     params = replace(fire_params_for(scenario), **figures)  # the scenario's air loss unless --set
+    engine.fire_params_for = lambda _scenario: params  # every run of this bench takes these figures
     city = load_city(scenario)
     points = city.population.fire_points
     if args.points:
@@ -69,7 +70,7 @@ def main() -> None:
     for delay in delays:
         cells = []
         for n in counts:
-            burnt = np.array([ladder_cell(scenario, city, int(b), delay, n, args.cycles, params) for b in points])
+            burnt = np.array([ladder_cell(scenario, city, int(b), delay, n, args.cycles) for b in points])
             cells.append(f"{burnt.mean():>9.1f} ({np.mean(burnt > args.escaped):>4.0%})")
         print(f"{delay:>9} " + " ".join(f"{c:>18}" for c in cells), flush=True)
 

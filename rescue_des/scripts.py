@@ -2,11 +2,13 @@
 
 Each entry is one SimPy process that waits for its instant, applies the action through the
 world's own methods and emits a ``ScriptFired`` event. ``check_script`` runs before the run so
-that a script naming a building or road the map lacks fails with the scenario's path. Mixed
-into ``engine.Simulation``.
+that a script naming a building or road the map lacks fails with the scenario's path.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -15,15 +17,40 @@ from rescue_des.hazards import collapse
 from rescue_des.scenario import Scenario, ScriptEntry
 
 
+@dataclass
+class LiveParams:
+    """Scenario values a script may change during a run (``set`` actions)."""
+
+    values: dict[str, float | int | bool | str]
+
+    def __getitem__(self, key: str):
+        return self.values[key]
+
+
 class ScriptRunner:
+    def __init__(self, scenario: Scenario, live: LiveParams, world, physics, comms, rng, emit: Callable) -> None:
+        check_script(scenario, world.city)
+        self.scenario, self.live, self.world, self.physics, self.comms = scenario, live, world, physics, comms
+        self.rng, self.emit, self.clock = rng, emit, world.clock
+
+    def start(self) -> None:
+        """One process per entry of the script, then one per aftershock of the map's own scenario."""
+        env = self.clock.env
+        for entry in self.scenario.script:
+            env.process(self._scripted(entry))
+        if self.scenario.map.use_map_aftershocks:
+            for cycle, intensity in self.world.city.aftershocks:
+                env.process(self._scripted(self.map_aftershock(cycle, intensity), announce=False))
+
     def _scripted(self, entry: ScriptEntry, announce: bool = True):
         """Apply ``entry`` at its ``at``, or just after the physics of its cycle (so that the action
         is seen in the next sample); ``announce`` emits ``ScriptFired`` (a map's own aftershock is
         not the script's: it emits its ``Aftershock`` only)."""
-        yield self.env.timeout(entry.at if entry.at is not None else entry.cycle * self.dt + 0.5)
+        clock = self.clock
+        yield clock.env.timeout(entry.at if entry.at is not None else entry.cycle * clock.dt + 0.5)
         detail = self.apply_script(entry)
         if announce:
-            self.emit(ev.ScriptFired(self.now, self.cycle, action=entry.action, detail=detail))
+            self.emit(ev.ScriptFired(clock.now, clock.cycle, action=entry.action, detail=detail))
 
     def map_aftershock(self, cycle: int, rcrs_intensity: float) -> ScriptEntry:
         """An aftershock the map's own scenario file schedules (GML ``scenario:aftershock``): at
@@ -35,32 +62,32 @@ class ScriptRunner:
         return ScriptEntry(action="aftershock", cycle=cycle, intensity=intensity)
 
     def apply_script(self, entry: ScriptEntry) -> dict:
-        city = self.city
+        world, city = self.world, self.world.city
         if entry.action == "ignite":
-            self.ignite(np.asarray(entry.buildings), "script")
+            self.physics.ignite(np.asarray(entry.buildings), "script")
             return {"buildings": list(entry.buildings)}
         if entry.action == "block":
             roads = np.asarray(entry.roads, dtype=np.int64)
             extra = np.zeros(city.n_roads)
             extra[roads] = city.road_width[roads] if entry.width is None else entry.width
-            newly = self.roads.add_blocks(extra)
-            self.roads_changed()
+            newly = world.roads.add_blocks(extra)
+            world.roads_changed()
             return {"roads": roads.tolist(), "newly_impassable": int(newly.sum())}
         if entry.action == "aftershock":
             centre = np.asarray(entry.center) if entry.center is not None else city.node_xy.mean(axis=0)
             radius = entry.radius if entry.radius is not None else np.inf
             inside = np.linalg.norm(city.building_xy - centre, axis=1) <= radius
-            cls, brk = collapse.draw_damage(city.building_material, float(entry.intensity), self.rng["script"])
+            cls, brk = collapse.draw_damage(city.building_material, float(entry.intensity), self.rng)
             brk = np.where(inside, brk, 0.0)
-            self.brokenness = np.maximum(self.brokenness, brk)
-            blocks = self.collapse_blockades(brk, self.rng["script"])
-            newly = self.roads.add_blocks(*blocks) if self.scenario.disaster.debris else np.zeros(city.n_roads, bool)
-            self.roads_changed()
+            world.brokenness = np.maximum(world.brokenness, brk)
+            blocks = self.physics.collapse_blockades(brk, self.rng)
+            newly = world.roads.add_blocks(*blocks) if self.scenario.disaster.debris else np.zeros(city.n_roads, bool)
+            world.roads_changed()
             damaged = int(np.count_nonzero((cls > 0) & inside))
             self.emit(
                 ev.Aftershock(
-                    self.now,
-                    self.cycle,
+                    self.clock.now,
+                    self.clock.cycle,
                     intensity=float(entry.intensity),
                     damaged_buildings=damaged,
                     new_blocked_roads=int(newly.sum()),
@@ -73,8 +100,8 @@ class ScriptRunner:
         if entry.action == "set":
             self.live.values[entry.key] = entry.value
             if entry.key == "disaster.passage_width":
-                self.roads.passage_width = float(entry.value)
-                self.roads_changed()
+                world.roads.passage_width = float(entry.value)
+                world.roads_changed()
             elif entry.key == "comms.voice.dropout":
                 self.comms.dropout["voice"] = float(entry.value)
             elif entry.key == "comms.radio.dropout":

@@ -94,18 +94,20 @@ def test_locked_brigade_request_reaches_police_and_raises_requests_feature(delay
     scenario = calm(**{"comms.radio.delay_cycles": delay, "perception.far_fire_m_per_cycle": 1000.0})
     sim = Simulation(scenario, seed=1, cycles=12, prepared=prepared, police="none")
     sim.bus.subscribe(rec)
-    (brigade,) = [a.h for a in sim.agents if a.kind == FIRE_BRIGADE]
+    (brigade,) = [a.h for a in sim.population.agents if a.kind == FIRE_BRIGADE]
     (police,) = sim.police
     assert police.h != brigade
 
     def requests_feature(road: int) -> tuple[float, float]:
         path = int(prepared.paths.road_path[road])
-        counts = sim.path_counts(police.belief)
+        counts = sim.population.path_counts(police.belief)
         xy = sim.humans.xy_at(sim.now)[police.h]
-        c = feat.features(np.array([path]), xy, police.belief, sim.path_geometry, counts, prepared.city.building_xy)
+        c = feat.features(
+            np.array([path]), xy, police.belief, sim.population.path_geometry, counts, prepared.city.building_xy
+        )
         return float(c[0, 7]), float(c[0, 4])
 
-    start = sim.agents_start_time()
+    start = sim.population.agents_start_time()
     sim.env.run(until=start + 0.5)
     (locked,) = rec.actions(brigade)
     # locked at its first look, asking for the first road of a shortest way 4 → 0 (via 1 or via 3)
@@ -156,13 +158,13 @@ def test_no_pass_starts_on_a_road_impassable_at_that_time() -> None:
     )
     sim = Simulation(scenario, seed=3, cycles=80)
     city = sim.city
-    timeline: list[tuple[float, np.ndarray]] = [(0.0, sim.roads.passable().copy())]
+    timeline: list[tuple[float, np.ndarray]] = [(0.0, sim.world.roads.passable().copy())]
     changed_by: set[str] = set()
     rec = Recorder(AgentAction, CycleState)
 
     def watch(event: Event) -> None:
         rec(event)
-        now = sim.roads.passable()
+        now = sim.world.roads.passable()
         if not np.array_equal(now, timeline[-1][1]):
             timeline.append((event.time, now.copy()))
             changed_by.add(event.kind)
@@ -173,7 +175,7 @@ def test_no_pass_starts_on_a_road_impassable_at_that_time() -> None:
     # blockades appear with the earthquake and only police clearing changes them afterwards
     assert changed_by <= {"Earthquake", "RoadCleared"} and "Earthquake" in changed_by
     times = np.array([t for t, _ in timeline])
-    passes = [(t, h, r) for r, walks in sim.road_walkers.items() for t, h in walks]
+    passes = [(t, h, r) for r, walks in sim.world.road_walkers.items() for t, h in walks]
     assert passes
     bad = []
     for t, h, r in passes:
@@ -220,7 +222,7 @@ def test_ambulance_unburies_loads_and_delivers_civilian_to_refuge() -> None:
     sim.env.run(until=1.5 * sim.dt)  # just after the earthquake (cycle 1)
     assert sim.humans.building[civ] == 0 and sim.humans.buried[civ] == 0  # intensity 0: nobody buried
     sim.humans.buried[civ] = 3.0
-    sim.damage.collapse[civ] = 10.0  # a serious injury (d₀ = 10, docs/model.md), so refuge care shows
+    sim.world.damage.collapse[civ] = 10.0  # a serious injury (d₀ = 10, docs/model.md), so refuge care shows
 
     sim.run()
     acts = rec.actions(amb)
@@ -237,10 +239,10 @@ def test_ambulance_unburies_loads_and_delivers_civilian_to_refuge() -> None:
     assert unload.detail == "refuge=3"
 
     assert sim.humans.building[civ] in city.refuges and sim.humans.building[civ] == 3
-    assert sim.alive[civ] and sim.humans.buried[civ] == 0 and sim.humans.carried_by[civ] == -1
-    assert sim.carrying == {}
+    assert sim.world.alive[civ] and sim.humans.buried[civ] == 0 and sim.humans.carried_by[civ] == -1
+    assert sim.world.carrying == {}
     # while carried it was with the ambulance; the civilian never walked a road itself
-    assert all(h != civ for walks in sim.road_walkers.values() for _, h in walks)
+    assert all(h != civ for walks in sim.world.road_walkers.values() for _, h in walks)
     # in the refuge the damage stops growing: HP lost per cycle shrinks to nothing
     hp = {e.cycle: int(e.human_hp[civ]) for e in rec.events if isinstance(e, CycleState)}
     loss = {c: hp[c - 1] - hp[c] for c in hp if c - 1 in hp}
@@ -263,11 +265,11 @@ def test_people_move_at_the_scenario_speeds(agent_m, civilian_m) -> None:
     carried, walker = 0, 1
     sim.env.run(until=1.5 * sim.dt)
     sim.humans.buried[carried] = 1.0
-    sim.damage.collapse[carried] = 10.0
+    sim.world.damage.collapse[carried] = 10.0
     sim.run()
     acts = {a.action: a for a in rec.actions(2)}
     assert acts["unload"].time == pytest.approx(acts["load"].time + sim.dt + 200.0 / (agent_m / 60.0))
-    walks = sorted((t, r) for r, ws in sim.road_walkers.items() for t, h in ws if h == walker)
+    walks = sorted((t, r) for r, ws in sim.world.road_walkers.items() for t, h in ws if h == walker)
     assert len(walks) >= 2
     for (t0, r0), (t1, _) in itertools.pairwise(walks):
         assert t1 - t0 == pytest.approx(float(city.road_length[r0]) / (civilian_m / 60.0))
@@ -279,15 +281,15 @@ def test_a_brigade_refills_at_the_nearer_water_a_hydrant_counting_farther() -> N
     its distance, so a refuge up to 11.8 % farther still wins."""
     from types import SimpleNamespace
 
-    from rescue_des.agents.world_api import AgentWorldAPI
     from rescue_des.hazards.fire import FireParams
+    from rescue_des.world import World
 
     xy = np.array([[0.0, 0.0], [100.0, 0.0], [0.0, 95.0], [-111.0, 0.0], [0.0, -113.0]])
     world = SimpleNamespace(fire_params=FireParams(), city=SimpleNamespace(node_xy=xy))
 
     def nearest(refuges, hydrants):
         world.refuge_nodes, world.hydrant_nodes = np.array(refuges, int), np.array(hydrants, int)
-        return AgentWorldAPI.nearest_water(world, 0)
+        return World.nearest_water(world, 0)
 
     assert nearest([], [1, 2]) == (2, 8000.0)  # the nearer of two hydrants
     assert nearest([], [2, 1]) == (2, 8000.0)
@@ -306,16 +308,16 @@ def test_fire_brigade_lowers_fire_energy_against_no_responders() -> None:
     with_brigade = Simulation(calm(), seed=4, cycles=cycles, prepared=prepared, police="none")
     rec = Recorder(AgentAction)
     with_brigade.bus.subscribe(rec)
-    first = with_brigade.agents_start_time()
+    first = with_brigade.population.agents_start_time()
     with_brigade.env.run(until=first - 0.5)
-    assert with_brigade.burning_mask()[building]
-    e0 = float(with_brigade.fire_state.energy[building])
+    assert with_brigade.world.burning_mask()[building]
+    e0 = float(with_brigade.world.fire_state.energy[building])
     with_brigade.env.run(until=first + 0.5)
     # the first pour is a full 3000 units on a burning building, with no fire step in between
     assert rec.actions()[0].action == "extinguish" and rec.actions()[0].target == building
     # (each unit removes ``water_energy`` from a burning building: RCRS's 20, docs/model.md, Fire; the model's value is used)
-    removed = with_brigade.fire_params.max_water_per_cycle * with_brigade.fire_params.water_energy
-    assert float(with_brigade.fire_state.energy[building]) == pytest.approx(e0 - removed)
+    removed = with_brigade.world.fire_params.max_water_per_cycle * with_brigade.world.fire_params.water_energy
+    assert float(with_brigade.world.fire_state.energy[building]) == pytest.approx(e0 - removed)
     with_brigade.run()
 
     alone = Simulation(calm(), seed=4, cycles=cycles, prepared=prepared, responders="none")
@@ -324,10 +326,10 @@ def test_fire_brigade_lowers_fire_energy_against_no_responders() -> None:
     pours = [a for a in rec.actions() if a.action == "extinguish"]
     assert pours and all(a.target == building for a in pours)
     water = [float(a.detail.removeprefix("water=")) for a in pours]
-    kit = with_brigade.fire_params
+    kit = with_brigade.world.fire_params
     assert max(water) <= kit.max_water_per_cycle and sum(water) <= kit.tank_capacity
     assert len({a.cycle for a in pours}) == len(pours)  # at most one pour a cycle
-    fs, free = with_brigade.fire_state, alone.fire_state
+    fs, free = with_brigade.world.fire_state, alone.world.fire_state
     assert fs.energy[building] < free.energy[building]
     assert BURNING_HEAVY <= free.fieryness[building] <= BURNING_LITTLE  # left alone it still burns
     assert not BURNING_HEAVY <= fs.fieryness[building] <= BURNING_LITTLE  # put out
@@ -375,10 +377,10 @@ def test_nearest_refuge_skips_a_full_one() -> None:
     sim = Simulation(calm(), seed=1, cycles=2, prepared=prepared, police="none")
     node_full, node_free = int(city.building_entrance[3]), int(city.building_entrance[2])
     start = node_full  # standing at the entrance of refuge 3
-    assert sim.nearest_refuge_node(start) == node_full
-    sim.enter_refuge(0, 3)  # its only bed is taken
-    assert not sim.refuge_has_bed(3)
-    assert sim.nearest_refuge_node(start) == node_free
+    assert sim.world.nearest_refuge_node(start) == node_full
+    sim.world.enter_refuge(0, 3)  # its only bed is taken
+    assert not sim.world.refuge_has_bed(3)
+    assert sim.world.nearest_refuge_node(start) == node_free
 
 
 @pytest.mark.parametrize(("target", "expected"), [("nearest", 0), ("least_fiery", 1)])
@@ -444,7 +446,7 @@ def test_an_agent_locked_behind_another_road_asks_for_that_road_only() -> None:
 
     prepared = tiny(ambulance_teams=[0], police_forces=[0])
     sim = Simulation(calm(), seed=1, cycles=2, prepared=prepared, police="none")
-    team, police = sim.agents
+    team, police = sim.population.agents
     police.hear(Packet([Item("clear_request", 3, 3.0, team.h, seen=100.0)]), 100.0)
     police.hear(Packet([Item("clear_request", 4, 3.0, team.h, seen=160.0)]), 160.0)
     assert police.belief.requests == {4: {team.h}} and police.belief.locked[team.h][0] == 4
@@ -480,7 +482,7 @@ def test_an_agent_says_what_is_new_before_it_walks_on(monkeypatch) -> None:
     monkeypatch.setattr(Agent, "walk_road", walk_road)
     sim = Simulation(load_scenario(None), seed=1, cycles=120, police="uniform")
     sim.run()
-    walked = sum(len(v) for v in sim.road_walkers.values())
+    walked = sum(len(v) for v in sim.world.road_walkers.values())
     assert walked > 500
     assert [(h, c) for h, c in late if sim.humans.kind[h] != POLICE_FORCE] == []
 
@@ -490,12 +492,12 @@ def test_no_dead_agent_counts_as_locked_on_a_path() -> None:
 
     prepared = tiny(ambulance_teams=[0])
     sim = Simulation(calm(), seed=1, cycles=2, prepared=prepared, police="none")
-    team = sim.agents[0].h
+    team = sim.population.agents[0].h
     b = Belief(prepared.city.n_roads, prepared.city.n_buildings)
     b.locked[team] = (0, int(sim.humans.kind[team]), 10.0)  # the team, locked behind road 0
-    assert sim.path_counts(b).sum() == 1.0
+    assert sim.population.path_counts(b).sum() == 1.0
     b.dead.add(team)  # an old "locked" heard after its death
-    assert sim.path_counts(b).sum() == 0.0
+    assert sim.population.path_counts(b).sum() == 0.0
 
 
 def test_a_loaded_victim_is_forgotten_by_every_team() -> None:
@@ -509,8 +511,8 @@ def test_a_loaded_victim_is_forgotten_by_every_team() -> None:
     victim = 0
     sim.env.run(until=1.5 * sim.dt)
     sim.humans.buried[victim] = 12.0
-    sim.damage.collapse[victim] = 10.0
-    teams = [a for a in sim.agents if a.h in (1, 2)]
+    sim.world.damage.collapse[victim] = 10.0
+    teams = [a for a in sim.population.agents if a.h in (1, 2)]
     while not any(a.action == "load" for t in teams for a in rec.actions(t.h)):
         sim.env.run(until=sim.env.now + sim.dt)
     (load,) = [a for t in teams for a in rec.actions(t.h) if a.action == "load"]
@@ -590,8 +592,8 @@ def test_a_locked_civilian_says_unlocked_when_it_walks_again() -> None:
     said = spy_voice(sim)
     sim.env.run(until=10.5 * sim.dt)
     assert any(t == "locked" for _, _, t in said) and not any(t == "unlocked" for _, _, t in said)
-    sim.roads.clear(0, 1e9)
-    sim.roads_changed()
+    sim.world.roads.clear(0, 1e9)
+    sim.world.roads_changed()
     sim.run()
     topics = [t for _, _, t in said]
     assert "unlocked" in topics and topics.index("unlocked") > topics.index("locked")
@@ -614,8 +616,8 @@ def test_what_the_radio_share_leaves_over_goes_at_the_next_flush() -> None:
 
     sim.comms.radio = spy
     sim.env.run(until=3.5 * sim.dt)
-    agent = sim.agents[0]
-    share = max(1, (sim.comms.budget // 8) // sim.n_agents)
+    agent = sim.population.agents[0]
+    share = max(1, (sim.comms.budget // 8) // sim.population.n_agents)
     agent.outbox = [Item("buried", 100 + k, 5.0, 0, seen=sim.now) for k in range(2 * share + 3)]
     sent.clear()
     agent.flush(force=True)

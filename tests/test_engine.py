@@ -50,11 +50,11 @@ SAVED_BY_FIERYNESS = [1.0, 0.66, 0.33, 0.0, 0.90, 0.75, 0.50, 0.25, 0.0]
 def legacy_score_of(sim: Simulation) -> float:
     """The papers' (P + S/S0) * sqrt(B/B0) from the world at the end of a run, computed here on
     its own: S0 = 10000 HP per counted human at the start, B0 = the whole floor area."""
-    counted = sim.is_civilian if sim.scenario.disaster.civilians_only_score else np.ones(sim.humans.n, bool)
-    alive = sim.alive & counted
-    hp = np.clip(sim.damage.hp, 0, None)
+    counted = sim.world.is_civilian if sim.scenario.disaster.civilians_only_score else np.ones(sim.humans.n, bool)
+    alive = sim.world.alive & counted
+    hp = np.clip(sim.world.damage.hp, 0, None)
     area = sim.city.building_total_area
-    saved = np.array(SAVED_BY_FIERYNESS)[sim.fire_state.fieryness]
+    saved = np.array(SAVED_BY_FIERYNESS)[sim.world.fire_state.fieryness]
     return (alive.sum() + hp[alive].sum() / (10_000 * counted.sum())) * np.sqrt((area * saved).sum() / area.sum())
 
 
@@ -78,8 +78,8 @@ def test_script_actions_fire_and_change_the_world(default, tmp_path):
         if e.kind in ("ScriptFired", "Aftershock", "Ignition"):
             fired.append(e)
         if e.kind == "ScriptFired" and e.action == "block":  # the world as the script left it
-            at_block["block"] = sim.roads.block[blocked].copy()
-            at_block["length"] = sim.roads.blocked_length[blocked].copy()
+            at_block["block"] = sim.world.roads.block[blocked].copy()
+            at_block["length"] = sim.world.roads.blocked_length[blocked].copy()
 
     sim.bus.subscribe(watch)
     sim.run()
@@ -90,7 +90,7 @@ def test_script_actions_fire_and_change_the_world(default, tmp_path):
     assert sim.comms.up["radio"] is True
     # `block` without a width fills each road from side to side over its whole length
     np.testing.assert_array_equal(at_block["block"], sim.city.road_width[blocked])
-    np.testing.assert_array_equal(at_block["length"], sim.roads.length[blocked])
+    np.testing.assert_array_equal(at_block["length"], sim.world.roads.length[blocked])
 
 
 def test_an_ignition_names_only_the_buildings_set_alight(default):
@@ -100,15 +100,17 @@ def test_an_ignition_names_only_the_buildings_set_alight(default):
     events = []
     sim.bus.subscribe(lambda e: events.append(e) if e.kind == "Ignition" else None)
     sim.env.run(until=2.5 * sim.dt)
-    spent, fresh = (int(b) for b in np.flatnonzero(~sim.non_flammable & (sim.fire_state.fieryness == 0))[:2])
-    sim.fire_state = dataclasses.replace(
-        sim.fire_state, fuel=np.where(np.arange(sim.city.n_buildings) == spent, 0.0, sim.fire_state.fuel)
+    spent, fresh = (
+        int(b) for b in np.flatnonzero(~sim.world.non_flammable & (sim.world.fire_state.fieryness == 0))[:2]
+    )
+    sim.world.fire_state = dataclasses.replace(
+        sim.world.fire_state, fuel=np.where(np.arange(sim.city.n_buildings) == spent, 0.0, sim.world.fire_state.fuel)
     )
     events.clear()
-    sim.ignite(np.array([spent, fresh]), "script")
-    sim.ignite(np.array([spent]), "script")
+    sim.physics.ignite(np.array([spent, fresh]), "script")
+    sim.physics.ignite(np.array([spent]), "script")
     assert [e.buildings for e in events] == [(fresh,)]
-    assert sim.fire_state.energy[spent] == 0.0 and sim.fire_state.energy[fresh] > 0
+    assert sim.world.fire_state.energy[spent] == 0.0 and sim.world.fire_state.energy[fresh] > 0
 
 
 def test_radio_blackout_refuses_messages(default):
@@ -163,6 +165,7 @@ def test_cli_run_bad_options_are_one_line_errors(cli, args, needle):
     assert_one_line_error(cli("run", *args, "--no-record"), needle)
 
 
+@pytest.mark.slow
 def test_the_model_never_imports_rerun_or_mcap():
     code = (
         "import sys; from rescue_des.engine import run; from rescue_des.scenario import load_scenario; "
@@ -180,19 +183,19 @@ def test_path_reward_counts_the_traffic_of_the_horizon_only(default):
     sim = Simulation(default, cycles=2)
     path = 0
     road = int(sim.prepared.paths.members(path)[0])
-    civ = int(np.flatnonzero(sim.is_civilian)[0])
-    agent = int(np.flatnonzero(~sim.is_civilian)[0])
+    civ = int(np.flatnonzero(sim.world.is_civilian)[0])
+    agent = int(np.flatnonzero(~sim.world.is_civilian)[0])
     since = 600.0
     horizon = REWARD_HORIZON_CYCLES * sim.dt
     opener = agent + 4  # the police that opened the path: walking back through it is not its traffic
-    sim.road_walkers[road] = [
+    sim.world.road_walkers[road] = [
         (since - 1, agent + 1),
         (since, agent),
         (since + 1, opener),
         (since + horizon - 1, civ),
         (since + horizon, agent + 2),
     ]
-    reward, parts = sim.path_reward(path, since, frozenset({agent + 3}), opener)
+    reward, parts = sim.rewards.path_reward(path, since, frozenset({agent + 3}), opener)
     # one requester, one agent and one civilian inside [since, since + horizon): 1 + 1 + 0.5
     assert parts == {"requesters": 1.0, "agents_passed": 1.0, "civilians_passed": 1.0}
     assert reward == 2.5
@@ -210,7 +213,7 @@ def test_clear_rate_by_map_kind(default):
     unset = Simulation(default, seed=3, cycles=1)
     assert default.police.clear_rate is None and unset.live["police.clear_rate"] == 20.0
     as_run = unset.scenario_as_run()  # what a recording states: the values the run took
-    assert as_run.police.clear_rate == 20.0 and as_run.fire.air_loss == unset.fire_params.air_loss
+    assert as_run.police.clear_rate == 20.0 and as_run.fire.air_loss == unset.world.fire_params.air_loss
 
     steps = []
     sim = Simulation(default.with_changes(**{"police.clear_rate": 7.0}), seed=3, cycles=60)

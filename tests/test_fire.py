@@ -196,6 +196,28 @@ def test_one_step_energy_balance_is_exact():
     np.testing.assert_array_equal(out.fuel, s.fuel)
 
 
+def test_a_burning_building_radiates_at_its_temperature_after_the_burn():
+    """Burn comes first, so the fuel burnt this cycle already heats what the building radiates
+    (module docstring, steps 1 then 2)."""
+    params = replace(P, burn_rate_sd=0.0)  # the burn rate's normal factor is its mean, 0.15
+    xy = np.array([[0.0, 0.0], [25.0, 0.0]])
+    s, w, walls = make(xy, side=np.array([20.0, 8.0]))
+    s = F.ignite(s, 0, params)
+    cap, e0 = s.capacity[0], s.energy[0]
+    t0 = e0 / cap  # 70.5: ignited at 1.5 × the ignition point
+    consumed = s.fuel0[0] * t0 / 1000.0 * 0.15
+    e1 = e0 + consumed
+    t1 = e1 / cap  # about 23 degrees hotter than t0: wood holds 2400 fuel but 1.1 heat per m³
+    assert t1 > t0 + 20
+    emitted = (t1 + 293.0) ** 4 * walls[0] * 0.011 * 5.67e-8
+    assert emitted < e1  # not capped by the energy it holds
+    out = F.step(s, w, walls, params, np.random.default_rng(0))
+    keep = 1.0 - params.air_loss
+    assert out.fuel[0] == pytest.approx(s.fuel[0] - consumed)
+    assert out.energy[1] == pytest.approx(w[0, 1] * emitted * keep, rel=1e-9)
+    assert out.energy[0] == pytest.approx((e1 - emitted) * keep, rel=1e-9)
+
+
 def test_water_on_a_warm_unburnt_building_is_water_damage():
     s, _, _ = make([[0, 0]])
     s = replace(s, energy=np.array([50 * 0.2 * P.water_energy + 1.0]))  # more than 50 units can remove
@@ -304,6 +326,7 @@ def test_allowed_transitions_are_what_the_rules_say():
             assert band[b] >= band[a] or (a in (0, 4) and b == 1)
 
 
+@pytest.mark.slow
 def test_20000_buildings_build_and_step_in_time():
     rng = np.random.default_rng(0)
     xy = grid(142, pitch=20.0) + rng.uniform(-1.5, 1.5, (142 * 142, 2))

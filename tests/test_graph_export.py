@@ -76,7 +76,7 @@ def test_simulation_has_the_blockades_of_now():
     sim = Simulation(load_scenario(None), seed=1, cycles=20)
     sim.run()
     g = sim.to_networkx()
-    assert_round_trip(g, sim.prepared.city, sim.prepared.paths, sim.roads.block)
+    assert_round_trip(g, sim.prepared.city, sim.prepared.paths, sim.world.roads.block)
     blocked = [(a, b) for a, b, d in g.edges(data=True) if d["block"] > 0]
     assert 0 < len(blocked) < g.number_of_edges()  # the earthquake blocked some roads, not all
 

@@ -11,19 +11,22 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from rescue_des.police.features import N_FEATURES
+from rescue_des.police.learner import CycleContext, DecisionContext, RewardContext
 from rescue_des.police.learners import make_learner
 from rescue_des.police.learners.belbic import (
     Belbic,
     BelbicConfig,
+    alpha_from_output,
     belbic_step,
     second_derivative,
     sensory_input,
 )
-from rescue_des.police.learners.prl import Prl, PrlConfig
+from rescue_des.police.learners.prl import Choice, Prl, PrlConfig, prl_step
 
 
 class FakePolice:
-    """What a learner asks of its police: a score estimate, the reports of a cycle, the target."""
+    """What a learner may know of its police (a score estimate, the reports per cycle, the target),
+    handed over as the police hands it: a ``CycleContext`` per cycle."""
 
     def __init__(self, scores: dict[int, float] | None = None, reports: dict[int, float] | None = None):
         self.scores = scores or {}
@@ -31,11 +34,8 @@ class FakePolice:
         self.cycle = 0
         self.target: int | None = None
 
-    def own_score(self) -> float:
-        return self.scores.get(self.cycle, 0.0)
-
-    def blockade_reports(self, cycle: int) -> float:
-        return self.reports.get(cycle, 0)
+    def at(self, cycle: int) -> CycleContext:
+        return CycleContext(cycle, self.target, self.reports, estimate=lambda: self.scores.get(cycle, 0.0))
 
 
 def feed_belbic(learner: Belbic, police: FakePolice, cycles, features=None, value=None) -> list[dict | None]:
@@ -43,8 +43,8 @@ def feed_belbic(learner: Belbic, police: FakePolice, cycles, features=None, valu
     for c in cycles:
         police.cycle = c
         if features is not None:
-            learner.on_decision(np.asarray(features, float), 0, float(value), c)
-        out.append(learner.on_cycle(police, c))
+            learner.on_decision(DecisionContext(np.asarray(features, float), 0, float(value), c))
+        out.append(learner.on_cycle(police.at(c)))
     return out
 
 
@@ -60,9 +60,9 @@ def test_prl_update_follows_spec_11_by_hand():
     learner = Prl.fresh(PrlConfig(gamma=0.05))
     learner.alpha = np.array([2, 1, 1, 1, 1, 1, 1, 0.5])
     P = np.array([5, 2, 0, 10, 0, 0, 4, 8], float)
-    learner.on_decision(P, 3, 30.0, 10, path=42)
+    learner.on_decision(DecisionContext(P, 3, 30.0, 10, path=42))
     parts = {"requesters": 1.0, "agents_passed": 2.0, "civilians_passed": 0.0}
-    update = learner.on_cleared(FakePolice(), 42, 3.0, parts)
+    update = learner.on_reward(RewardContext(42, 3.0, parts))
     expected = [2.05, 1.01, 1.0, 1.05, 1.0, 1.0, 1.02, 0.52]
     np.testing.assert_allclose(update["alpha_after"], expected, rtol=0, atol=1e-12)
     np.testing.assert_allclose(learner.alpha, expected, rtol=0, atol=1e-12)
@@ -73,32 +73,45 @@ def test_prl_update_follows_spec_11_by_hand():
 def test_prl_caps_the_reward_and_skips_what_cannot_teach():
     learner = Prl.fresh(PrlConfig(gamma=0.05, reward_cap=10.0))
     P = np.full(N_FEATURES, 5.0)  # V = 40 at α = 1: each share is 1/8
-    learner.on_decision(P, 0, 40.0, 1, path=1)
-    update = learner.on_cleared(FakePolice(), 1, 25.0)
+    learner.on_decision(DecisionContext(P, 0, 40.0, 1, path=1))
+    update = learner.on_reward(RewardContext(1, 25.0))
     np.testing.assert_allclose(update["alpha_after"], 1 + 0.05 * 10 / 8)  # R′ = min(25, 10)
     for reward in (0.0, -3.0, math.inf, math.nan):  # the paper's rewards are positive only
-        learner.on_decision(P, 0, 40.0, 2, path=2)
-        assert learner.on_cleared(FakePolice(), 2, reward) is None
-    learner.on_decision(np.zeros(N_FEATURES), 0, 0.0, 3, path=3)  # V = 0: no shares to give
-    assert learner.on_cleared(FakePolice(), 3, 2.0) is None
-    assert learner.on_cleared(FakePolice(), 99, 2.0) is None  # a path no decision chose
+        learner.on_decision(DecisionContext(P, 0, 40.0, 2, path=2))
+        assert learner.on_reward(RewardContext(2, reward)) is None
+    learner.on_decision(DecisionContext(np.zeros(N_FEATURES), 0, 0.0, 3, path=3))  # V = 0: no shares to give
+    assert learner.on_reward(RewardContext(3, 2.0)) is None
+    assert learner.on_reward(RewardContext(99, 2.0)) is None  # a path no decision chose
 
 
 def test_prl_finds_the_decision_of_each_path_even_when_settled_late():
     learner = Prl.fresh()
     police = FakePolice()
     first, second = np.eye(N_FEATURES)[0] * 10, np.eye(N_FEATURES)[7] * 10
-    learner.on_decision(first, 0, 10.0, 1)  # the police names no path: bound to its target
+    learner.on_decision(DecisionContext(first, 0, 10.0, 1))  # the police names no path: bound to its target
     police.target = 5
-    learner.on_cycle(police, 2)
-    learner.on_decision(second, 0, 10.0, 3, path=6)
-    update = learner.on_cleared(police, 5, 1.0)  # the reward of path 5 comes after the next decision
+    learner.on_cycle(police.at(2))
+    learner.on_decision(DecisionContext(second, 0, 10.0, 3, path=6))
+    update = learner.on_reward(RewardContext(5, 1.0))  # the reward of path 5 comes after the next decision
     assert np.flatnonzero(update["alpha_after"] != update["alpha_before"]).tolist() == [0]
-    update = learner.on_cleared(police, 6, 1.0)
+    update = learner.on_reward(RewardContext(6, 1.0))
     assert np.flatnonzero(update["alpha_after"] != update["alpha_before"]).tolist() == [7]
-    learner.on_decision(first, 0, 10.0, 4)  # cleared before any on_cycle: the unbound last decision
-    update = learner.on_cleared(police, 8, 1.0)
+    learner.on_decision(DecisionContext(first, 0, 10.0, 4))  # cleared before any on_cycle: the unbound last decision
+    update = learner.on_reward(RewardContext(8, 1.0))
     assert update is not None and update["alpha_after"][0] > update["alpha_before"][0]
+
+
+def test_prl_shares_use_alpha_as_it_was_at_the_decision():
+    """A reward settled after other updates is split by the α of its own decision, so its step
+    still sums to γ·R′ (the module docstring's choice); the step is added to the α of now."""
+    cfg = PrlConfig(gamma=0.05)
+    at_decision = np.ones(N_FEATURES)
+    choice = Choice(features=np.full(N_FEATURES, 2.0), alpha=at_decision, value=16.0, cycle=2)  # V = 16
+    now = np.array([1.2, 1, 1, 1, 1, 1, 1, 3.0])  # α moved since, by other rewards
+    step = prl_step(now, choice, 8.0, cfg) - now
+    # Δαₖ = 0.05 · 8 · 1 · 2 / 16 = 0.05 for every k (by the α of now: 0.06 and 0.15)
+    np.testing.assert_allclose(step, 0.05, rtol=0, atol=1e-12)
+    assert step.sum() == pytest.approx(cfg.gamma * 8.0)
 
 
 features_st = st.one_of(
@@ -120,8 +133,8 @@ def test_prl_alpha_stays_finite_and_positive(steps, gamma):
     cfg = PrlConfig(gamma=gamma)
     learner = Prl.fresh(cfg)
     for i, (f, v, r) in enumerate(steps):
-        learner.on_decision(np.asarray(f), 0, v, i, path=i % 3)
-        learner.on_cleared(FakePolice(), i % 3, r, {"requesters": r})
+        learner.on_decision(DecisionContext(np.asarray(f), 0, v, i, path=i % 3))
+        learner.on_reward(RewardContext(i % 3, r, {"requesters": r}))
         assert learner.alpha.shape == (N_FEATURES,)
         assert np.all(np.isfinite(learner.alpha))
         assert np.all(learner.alpha >= cfg.alpha_floor) and np.all(learner.alpha <= cfg.alpha_ceiling)
@@ -132,8 +145,8 @@ def test_prl_state_round_trip_gives_identical_updates():
     a = Prl.fresh(PrlConfig(gamma=0.2))
     for i in range(20):
         f = rng.uniform(0, 10, N_FEATURES)
-        a.on_decision(f, 0, float(f @ a.alpha), i, path=i)
-        a.on_cleared(FakePolice(), i, float(rng.integers(0, 5)))
+        a.on_decision(DecisionContext(f, 0, float(f @ a.alpha), i, path=i))
+        a.on_reward(RewardContext(i, float(rng.integers(0, 5))))
     b = Prl.fresh(PrlConfig(gamma=0.2))
     b.load(json.loads(json.dumps(a.state(), allow_nan=False)))
     np.testing.assert_array_equal(a.alpha, b.alpha)
@@ -141,8 +154,8 @@ def test_prl_state_round_trip_gives_identical_updates():
         f = rng.uniform(0, 10, N_FEATURES)
         r = float(rng.integers(0, 5))
         for learner in (a, b):
-            learner.on_decision(f, 0, float(f @ learner.alpha), i, path=i)
-            learner.on_cleared(FakePolice(), i, r)
+            learner.on_decision(DecisionContext(f, 0, float(f @ learner.alpha), i, path=i))
+            learner.on_reward(RewardContext(i, r))
         np.testing.assert_array_equal(a.alpha, b.alpha)
     assert a.state() == b.state()
 
@@ -212,10 +225,10 @@ def test_belbic_waits_for_a_decision_and_three_samples_once_per_cycle():
     learner = Belbic.fresh()
     police = FakePolice(scores={c: float(c * c) for c in range(10)})
     assert feed_belbic(learner, police, [1, 2, 3, 4]) == [None] * 4  # no decision yet
-    learner.on_decision(np.full(N_FEATURES, 5.0), 0, 40.0, 4)
+    learner.on_decision(DecisionContext(np.full(N_FEATURES, 5.0), 0, 40.0, 4))
     police.cycle = 5
-    assert learner.on_cycle(police, 5) is not None
-    assert learner.on_cycle(police, 5) is None  # a second call in the same cycle
+    assert learner.on_cycle(police.at(5)) is not None
+    assert learner.on_cycle(police.at(5)) is None  # a second call in the same cycle
 
 
 @pytest.mark.parametrize(("sign", "grows"), [(+1.0, True), (-1.0, False)])
@@ -231,6 +244,21 @@ def test_belbic_moves_alpha_of_the_contributing_coefficients(sign, grows):
     np.testing.assert_array_equal(learner.alpha[2:], 1.0)
 
 
+def test_belbic_moves_each_alpha_at_most_five_percent_a_cycle():
+    """|Δ log αᵢ| ≤ max_log_step = 0.05 per update, however strong the predicted stress or relief."""
+    cfg = BelbicConfig()
+    c = np.full(N_FEATURES, 10.0)
+    for mo, sign in ((1e3, -1.0), (-1e3, 1.0)):  # stress shrinks α, relief grows it, by ×e^∓0.05 only
+        after = alpha_from_output(np.ones(N_FEATURES), np.full(N_FEATURES, mo), c, cfg)
+        np.testing.assert_allclose(after, math.exp(sign * 0.05), rtol=1e-12)
+    learner = Belbic.fresh(cfg)
+    police = FakePolice(scores={k: 50.0 * (-1) ** k for k in range(40)})  # a cue at its clip every cycle
+    updates = [u for u in feed_belbic(learner, police, range(40), features=c, value=80.0) if u is not None]
+    steps = np.array([np.abs(np.log(u["alpha_after"] / u["alpha_before"])) for u in updates])
+    assert steps.max() <= 0.05 + 1e-12
+    assert np.count_nonzero(np.isclose(steps, 0.05)) > len(steps)  # the cap is what holds them
+
+
 big = st.one_of(st.just(0.0), st.just(1e300), st.just(-1e300), st.floats(-1e6, 1e6))
 
 
@@ -243,8 +271,8 @@ def test_belbic_alpha_stays_finite_and_positive(steps):
     for i, (f, v, score, reports) in enumerate(steps):
         police.scores[i], police.reports[i] = score, reports
         police.cycle = i
-        learner.on_decision(np.asarray(f), 0, v, i)
-        learner.on_cycle(police, i)
+        learner.on_decision(DecisionContext(np.asarray(f), 0, v, i))
+        learner.on_cycle(police.at(i))
         assert np.all(np.isfinite(learner.alpha))
         assert np.all(learner.alpha >= cfg.alpha_floor) and np.all(learner.alpha <= cfg.alpha_ceiling)
         assert np.all(np.isfinite(learner.G_a)) and np.all(np.isfinite(learner.G_o))
@@ -260,16 +288,16 @@ def test_belbic_state_round_trip_gives_identical_updates():
     feats = rng.uniform(0, 10, (80, N_FEATURES))
     for c in range(40):
         police.cycle = c
-        a.on_decision(feats[c], 0, float(feats[c] @ a.alpha), c)
-        a.on_cycle(police, c)
+        a.on_decision(DecisionContext(feats[c], 0, float(feats[c] @ a.alpha), c))
+        a.on_cycle(police.at(c))
     b = Belbic.fresh()
     b.load(json.loads(json.dumps(a.state(), allow_nan=False)))
     for c in range(40, 80):
         police.cycle = c
         ups = []
         for learner in (a, b):
-            learner.on_decision(feats[c], 0, float(feats[c] @ learner.alpha), c)
-            ups.append(learner.on_cycle(police, c))
+            learner.on_decision(DecisionContext(feats[c], 0, float(feats[c] @ learner.alpha), c))
+            ups.append(learner.on_cycle(police.at(c)))
         assert ups[0]["signals"] == ups[1]["signals"]
         np.testing.assert_array_equal(a.alpha, b.alpha)
     np.testing.assert_array_equal(a.G_a, b.G_a)
@@ -302,6 +330,7 @@ def test_make_learner_loads_stored_state():
         np.testing.assert_array_equal(make_learner(method, scenario, None).alpha, 1.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["belbic", "prl"])
 def test_a_short_run_learns_and_the_next_run_starts_from_its_alpha(method, tmp_path):
     from rescue_des.engine import run

@@ -343,7 +343,7 @@ def test_a_run_under_the_lanes_rule_opens_what_the_width_rule_keeps_shut(tmp_pat
             }
         )
         sim = Simulation(scen, seed=1, cycles=2, responders="none")
-        assert (sim.roads.lanes is None) == (rule == "width")
+        assert (sim.world.roads.lanes is None) == (rule == "width")
         mcap = tmp_path / f"{rule}.mcap"
         result = run(scen, seed=1, cycles=2, responders="none", mcap=mcap)
         starts[rule] = result.to_dict()["blocked_roads_start"]

@@ -14,7 +14,7 @@ import pytest
 
 from rescue_des.engine import Simulation
 from rescue_des.events import CoefficientUpdate, Decision
-from rescue_des.police.policy import values
+from rescue_des.police.policy import choose, values
 from rescue_des.scenario import Scenario
 from rescue_des.world import AMBULANCE_TEAM
 from tests.test_agents import calm, tiny
@@ -107,24 +107,24 @@ def test_reward_handed_to_the_learner_is_the_paths_reward_as_the_engine_counts_i
     handed = []
     for police in sim.police:
         learner = police.learner
-        original = learner.on_cleared
+        original = learner.on_reward
 
-        def spy(p, path, reward, parts=None, _original=original):
-            handed.append((p.index, path, reward, dict(parts or {})))
-            return _original(p, path, reward, parts)
+        def spy(ctx, _original=original):
+            handed.append((ctx.police, ctx.path, ctx.reward, dict(ctx.parts)))
+            return _original(ctx)
 
-        learner.on_cleared = spy
+        learner.on_reward = spy
     updates = []
     sim.bus.subscribe(lambda e: updates.append(e) if isinstance(e, CoefficientUpdate) else None)
     sim.run()
-    assert len(handed) == len(sim.cleared_log) > 5  # every opened path is paid once
+    assert len(handed) == len(sim.rewards.cleared_log) > 5  # every opened path is paid once
     clears: dict[tuple[int, int], list[tuple[float, int]]] = {}
-    for t_clear, index, path, n_requesters in sim.cleared_log:
+    for t_clear, index, path, n_requesters in sim.rewards.cleared_log:
         clears.setdefault((index, path), []).append((t_clear, n_requesters))
     for index, path, reward, parts in handed:
         t_clear, n_requesters = clears[(index, path)].pop(0)
         opener = sim.police[index].h
-        again, again_parts = sim.path_reward(path, t_clear, frozenset(range(n_requesters)), opener)
+        again, again_parts = sim.rewards.path_reward(path, t_clear, frozenset(range(n_requesters)), opener)
         assert (reward, parts) == (pytest.approx(again), again_parts)
         assert reward == pytest.approx(parts["requesters"] + parts["agents_passed"] + 0.5 * parts["civilians_passed"])
     paid = [h for h in handed if h[2] > 0]
@@ -142,8 +142,8 @@ def test_clairvoyant_police_decide_on_the_true_state_and_keep_their_belief() -> 
     the police's own belief is left as it was."""
     for knowledge, expected in (("belief", NEAR_ROAD), ("truth", LANE_ROAD)):
         sim, police, road_path = police_with_belief(**{"police.knowledge": knowledge})
-        sim.roads.set_blocks(np.where(np.arange(sim.city.n_roads) == LANE_ROAD, sim.city.road_width, 0.0))
-        sim.roads_changed()
+        sim.world.roads.set_blocks(np.where(np.arange(sim.city.n_roads) == LANE_ROAD, sim.city.road_width, 0.0))
+        sim.world.roads_changed()
         police.learner.alpha = np.ones(8)
         before = police.belief.passable.copy()
         assert decide(police) == int(road_path[expected]), knowledge
@@ -157,24 +157,25 @@ def test_true_belief_is_the_world_now() -> None:
     sim = Simulation(Scenario(), seed=1, cycles=40)
     sim.run()
     heard = sim.police[0].belief
-    truth = sim.true_belief(heard)
-    assert np.array_equal(truth.passable, sim.passable_now().astype(float))
-    assert np.array_equal(truth.fieryness, sim.fire_state.fieryness)
-    assert truth.dead == set(np.flatnonzero(~sim.alive).tolist())
+    truth = sim.population.true_belief(heard)
+    assert np.array_equal(truth.passable, sim.world.passable_now().astype(float))
+    assert np.array_equal(truth.fieryness, sim.world.fire_state.fieryness)
+    assert truth.dead == set(np.flatnonzero(~sim.world.alive).tolist())
     h = sim.humans
     by_rule = {
         p
         for p in range(h.n)
-        if sim.alive[p]
+        if sim.world.alive[p]
         and h.building[p] >= 0
         and h.carried_by[p] < 0
-        and (h.buried[p] > 0 or sim.waits_for_ambulance(p))
+        and (h.buried[p] > 0 or sim.world.waits_for_ambulance(p))
     }
     assert set(truth.buried) == by_rule and len(by_rule) > 0
     assert all(truth.buried[p][0] == h.building[p] for p in by_rule)
     assert truth.requests is heard.requests and truth.locked is heard.locked
 
 
+@pytest.mark.slow
 def test_one_choice_bench_forces_one_decision_and_nothing_else(tmp_path):
     """``bench/one_choice.py``: the chooser hook alone leaves a uniform run as it was (the script
     stops if not), and forcing one decision to its runner-up changes the run."""
@@ -225,7 +226,7 @@ def test_a_path_the_police_opened_itself_is_its_cleared_path_when_news_says_it_i
         k, credited = len(cleared_by), self.cleared_paths
         yield from original(self, path)
         mine = {r for a, r in cleared_by[k:] if a == self.h and r in roads}
-        if mine and self.worthless and sim.roads.cost[list(roads)].max() <= 0:
+        if mine and self.worthless and sim.world.roads.cost[list(roads)].max() <= 0:
             seen["own, news ended it" if self.cleared_paths > credited else "own, uncredited"] += 1
 
     police_module.PoliceForce.work_on = work_on
@@ -271,4 +272,13 @@ def test_a_path_the_police_found_open_is_not_its_cleared_path() -> None:
         police_module.PoliceForce.work_on = original
     assert outcomes["opened, credited"] > 0 and outcomes["opened nothing"] > 0
     assert outcomes["opened nothing, credited"] == 0
-    assert len(sim.cleared_log) == sum(p.cleared_paths for p in sim.police)
+    assert len(sim.rewards.cleared_log) == sum(p.cleared_paths for p in sim.police)
+
+
+def test_ties_go_to_the_first_candidate():
+    """Candidates come in path order, so a tie goes to the lowest path index (``police/policy.py``;
+    the sensitivity analysis relies on it)."""
+    rng = np.random.default_rng(0)
+    assert choose(np.array([1.0, 3.0, 2.0, 3.0]), rng) == 1
+    assert choose(np.array([5.0, 5.0, 5.0]), rng) == 0
+    assert choose(np.array([0.0, 2.0, 2.0]), rng, "epsilon_greedy", 0.0) == 1  # ε = 0 never explores

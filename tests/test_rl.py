@@ -68,6 +68,7 @@ def random_masked(obs, rng) -> int:
 
 
 # ---- the hook and the boundary ----------------------------------------------------------------
+@pytest.mark.slow
 def test_the_core_never_imports_the_rl_package():
     code = (
         "import sys; import rescue_des.cli; from rescue_des import run, load_scenario; "
@@ -79,6 +80,7 @@ def test_the_core_never_imports_the_rl_package():
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
 
+@pytest.mark.slow
 def test_without_the_extra_the_core_runs_and_rl_says_what_to_install():
     code = (
         "import sys; sys.modules['gymnasium'] = None; sys.modules['pettingzoo'] = None\n"
@@ -91,6 +93,7 @@ def test_without_the_extra_the_core_runs_and_rl_says_what_to_install():
     assert "pip install 'rescue_des[rl]'" in proc.stdout
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("policy", ["greedy", "epsilon_greedy"])
 def test_a_chooser_that_does_what_the_policy_does_changes_nothing(scenario, prepared, policy):
     scen = scenario.with_changes(**{"police.policy": policy, "police.epsilon": 0.3})
@@ -108,6 +111,7 @@ def test_a_chooser_that_does_what_the_policy_does_changes_nothing(scenario, prep
 
 
 # ---- the API checks -----------------------------------------------------------------------------
+@pytest.mark.slow
 def test_pettingzoo_parallel_api_test_passes_without_warnings(prepared):
     env = RescueParallelEnv(cycles=30, prepared=prepared)
     with warnings.catch_warnings():
@@ -115,6 +119,7 @@ def test_pettingzoo_parallel_api_test_passes_without_warnings(prepared):
         parallel_api_test(env, num_cycles=1000)
 
 
+@pytest.mark.slow
 def test_gymnasium_check_env_passes_without_warnings():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -172,6 +177,7 @@ def test_the_gymnasium_env_with_uniform_others_is_the_same_run(scenario, prepare
     assert steps == len(mine) > 1
 
 
+@pytest.mark.slow
 def test_random_episodes_run_to_the_end_and_replay_exactly(prepared):
     env = RescueParallelEnv(cycles=CYCLES, reward="both", prepared=prepared)
     taken, first = play(env, 11, random_masked)
@@ -240,10 +246,12 @@ def test_score_rewards_add_up_to_the_score_change_and_prl_rewards_to_the_engines
             got[a] += r
             prl_sum[a] += infos[a]["reward_prl"]
     sim = env.episode.sim
-    assert score_sum == pytest.approx(sim.samples[-1].score - start)
+    assert score_sum == pytest.approx(sim.sampler.samples[-1].score - start)
     expected = defaultdict(float)
-    for t, police, path, requesters in sim.cleared_log:
-        expected[f"police_{police}"] += sim.path_reward(path, t, frozenset(range(requesters)), sim.police[police].h)[0]
+    for t, police, path, requesters in sim.rewards.cleared_log:
+        expected[f"police_{police}"] += sim.rewards.path_reward(
+            path, t, frozenset(range(requesters)), sim.police[police].h
+        )[0]
     assert sum(expected.values()) > 0
     assert dict(got) == pytest.approx(dict(prl_sum))
     assert dict(got) == pytest.approx({a: expected.get(a, 0.0) for a in got})
@@ -253,7 +261,7 @@ def test_a_police_that_dies_is_terminated_once_and_leaves(prepared):
     env = RescueParallelEnv(cycles=CYCLES, prepared=prepared)
     infos = env.reset(seed=2)[1]
     sim = env.episode.sim
-    sim.alive[sim.police[3].h] = False  # as the damage process would
+    sim.world.alive[sim.police[3].h] = False  # as the damage process would
     obs, _, term, _, infos = env.step(first_rows(env, infos))
     assert term["police_3"] and "police_3" in obs and "police_3" not in env.agents and len(env.agents) == 9
     seen = []

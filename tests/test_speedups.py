@@ -10,8 +10,10 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pytest
 import simpy
 
+from rescue_des import engine
 from rescue_des.agents.base import hear_all
 from rescue_des.agents.belief import Belief, BeliefStore
 from rescue_des.agents.perception import FarFires, far_fires
@@ -106,7 +108,8 @@ def test_everyone_s_earshot_at_once_is_each_shout_s_own() -> None:
             assert index[start[h] : start[h + 1]].tolist() == plain
 
 
-def test_a_prepared_city_reused_gives_the_run_of_a_fresh_one() -> None:
+@pytest.mark.slow
+def test_a_prepared_city_reused_gives_the_run_of_a_fresh_one(monkeypatch) -> None:
     """Tables kept on the prepared city (fire view factors, sight, refuge distances) are read
     only: the third run on one prepared city is the run on a fresh one, event for event, and a
     run with other fire geometry gets its own weights."""
@@ -123,10 +126,8 @@ def test_a_prepared_city_reused_gives_the_run_of_a_fresh_one() -> None:
     digests = [run(scen, seed=3, cycles=40, prepared=shared).digest for _ in range(3)]
     assert digests[0] == digests[2] == run(scen, seed=3, cycles=40, prepared=fresh()).digest
     near = dataclasses.replace(fire_params_for(scen), neighbour_radius=20.0)
-    assert (
-        run(scen, seed=3, cycles=40, prepared=shared, fire_params=near).digest
-        == run(scen, seed=3, cycles=40, prepared=fresh(), fire_params=near).digest
-    )
+    monkeypatch.setattr(engine, "fire_params_for", lambda scenario: near)  # other fire geometry
+    assert run(scen, seed=3, cycles=40, prepared=shared).digest == run(scen, seed=3, cycles=40, prepared=fresh()).digest
     assert len([k for k in shared._memo if k[0] == "fire_weights"]) == 2
 
 
@@ -173,16 +174,16 @@ def _state(belief: Belief) -> tuple:
 def test_batched_delivery_leaves_every_receiver_as_one_by_one_hearing() -> None:
     one_by_one = Simulation(Scenario(), seed=1)
     batched = Simulation(Scenario(), seed=1)
-    receivers = sorted(one_by_one.by_human)[::7]  # civilians (no fire rows) and responders
-    assert any(one_by_one.by_human[h].belief.fire_row < 0 for h in receivers)
-    assert any(one_by_one.by_human[h].belief.fire_row >= 0 for h in receivers)
+    receivers = sorted(one_by_one.population.by_human)[::7]  # civilians (no fire rows) and responders
+    assert any(one_by_one.population.by_human[h].belief.fire_row < 0 for h in receivers)
+    assert any(one_by_one.population.by_human[h].belief.fire_row >= 0 for h in receivers)
     for packet in _packets(one_by_one.city.n_roads, one_by_one.city.n_buildings):
         for h in receivers:
-            one_by_one.by_human[h].hear(Packet(packet), 0.0)
-        hear_all([batched.by_human[h] for h in receivers], Packet(packet), 0.0)
+            one_by_one.population.by_human[h].hear(Packet(packet), 0.0)
+        hear_all([batched.population.by_human[h] for h in receivers], Packet(packet), 0.0)
     for h in receivers:
-        assert _state(batched.by_human[h].belief) == _state(one_by_one.by_human[h].belief)
-    assert any(one_by_one.by_human[h].belief.version > 0 for h in receivers)
+        assert _state(batched.population.by_human[h].belief) == _state(one_by_one.population.by_human[h].belief)
+    assert any(one_by_one.population.by_human[h].belief.version > 0 for h in receivers)
 
 
 def test_store_rows_are_the_beliefs_arrays() -> None:

@@ -9,6 +9,8 @@ import sys
 import tomllib
 from pathlib import Path
 
+import pytest
+
 import rescue_des
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -19,6 +21,7 @@ def test_the_package_reports_the_installed_version():
     assert rescue_des.__version__ == importlib.metadata.version("rescue_des") == pyproject["project"]["version"]
 
 
+@pytest.mark.slow
 def test_the_command_prints_it():
     out = subprocess.run([sys.executable, "-m", "rescue_des", "--version"], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == f"rescue-des {importlib.metadata.version('rescue_des')}"

@@ -34,9 +34,9 @@ def test_a_locked_civilian_says_so_every_cycle_and_walks_on_once_it_tries_the_op
     sim.env.run(until=15.5 * sim.dt)
     locked = [c for c, _, topic in said if topic == "locked"]
     assert locked and locked == list(range(locked[0], 16))  # once every cycle, none skipped
-    sim.roads.clear(0, 1e9)
-    sim.roads.clear(1, 1e9)
-    sim.roads_changed()
+    sim.world.roads.clear(0, 1e9)
+    sim.world.roads.clear(1, 1e9)
+    sim.world.roads_changed()
     sim.env.run(until=40.5 * sim.dt)
     # it doubts the blockade it saw last (cycle 15 at the latest) five cycles on, finds the road
     # open and walks it, saying "unlocked" once it is across (a civilian walks 12 m a minute)
@@ -49,10 +49,10 @@ def test_a_locked_civilian_that_hears_of_a_new_blockade_takes_its_turn_again() -
     prepared = tiny(civilians=[0], blocked=(0, 1))
     sim = Simulation(calm(), seed=1, cycles=60, prepared=prepared, police="none")
     sim.env.run(until=8.5 * sim.dt)
-    civilian = sim.by_human[0]
-    assert 0 in sim.waiting._locked
+    civilian = sim.population.by_human[0]
+    assert 0 in sim.population.waiting._locked
     other = next(r for r in range(prepared.city.n_roads) if civilian.belief.passable[r] != 0)
     civilian.belief.learn_road(other, False, sim.now)
     sim.env.run(until=9 * sim.dt + 1.5)
-    _, _, _, version, _ = sim.waiting._locked[0]
+    _, _, _, version, _ = sim.population.waiting._locked[0]
     assert version == civilian.belief.version  # it slept again, on the belief it woke to

@@ -89,10 +89,10 @@ class AmbulanceTeam(Agent):
         yield from self.rescue(victim, building)
 
     def rescue(self, victim: int, building: int) -> Generator:
-        sim = self.sim
+        sim, world = self.sim, self.sim.world
         while self.alive and sim.alive[victim] and sim.humans.buried[victim] > 0:
             self.claim(victim)
-            sim.unbury(victim, 1.0)
+            world.unbury(victim, 1.0)
             self.act("rescue", victim, f"buriedness={sim.humans.buried[victim]:.0f}")
             if sim.humans.buried[victim] <= 0:
                 break  # load at once: a freed civilian would get up and walk off in this very cycle
@@ -102,22 +102,23 @@ class AmbulanceTeam(Agent):
         if not self.alive:
             return
         self.belief.forget_victim(victim, sim.now)  # freed by this team, dead, or taken by another
-        if not sim.alive[victim] or sim.humans.building[victim] != building or victim in sim.carried_by_any():
+        if not sim.alive[victim] or sim.humans.building[victim] != building or victim in world.carried_by_any():
             return
         if sim.humans.kind[victim] != CIVILIAN:
             return  # a freed agent goes back to work by itself (RCRS loads civilians only)
-        sim.load(self.h, victim)
+        world.load(self.h, victim)
+        sim.wake(victim)  # a civilian asleep in a refuge takes part again
         self.act("load", victim)
         self.tell(Item("buried", victim, 0.0, building, seen=sim.now))  # no team need come now
         yield self.next_cycle()
-        refuge_node = sim.nearest_refuge_node(self.node)
+        refuge_node = world.nearest_refuge_node(self.node)
         if refuge_node is not None and refuge_node != self.node:
             result = yield from self.travel(refuge_node)
             while result == "locked" and self.alive:
                 yield from self.be_locked(refuge_node)
                 result = yield from self.travel(refuge_node)
         if self.alive:
-            refuge = sim.refuge_at(self.node)
-            sim.unload(self.h, refuge)
+            refuge = world.refuge_at(self.node)
+            world.unload(self.h, refuge)
             self.act("unload", victim, f"refuge={refuge}")
             yield self.next_cycle()

@@ -13,9 +13,10 @@ from collections.abc import Callable, Generator
 
 import numpy as np
 
-from rescue_des.agents.belief import Belief
+from rescue_des.agents.world_api import AgentView
 from rescue_des.comms import Item, Packet
 from rescue_des.events import AgentAction
+from rescue_des.hazards.fire import REPORTED_FIERYNESS
 from rescue_des.world import KIND_NAMES
 
 
@@ -51,17 +52,12 @@ class Agent:
     reacts_to_news = False  # True where ``on_heard`` does something (police)
     resting = None  # a civilian asleep in a refuge (``Civilian.rest``) neither acts nor hears
 
-    def __init__(self, sim, human: int, index: int) -> None:
+    def __init__(self, sim: AgentView, human: int, index: int) -> None:
         self.sim = sim
         self.h = int(human)
         self.index = index  # position among agents of its kind
         self.speed = getattr(sim.scenario.movement, self.speed_key) / 60.0  # m/s
-        store = getattr(sim, "belief_store", None)
-        self.belief = (
-            Belief(sim.city.n_roads, sim.city.n_buildings)
-            if store is None
-            else store.belief(self.h, sim.fire_rows.get(self.h, -1))
-        )
+        self.belief = sim.belief_for(self.h)
         self.outbox: list[Item] = []
         self.locked_road: int | None = None
         self._last_flush = -1
@@ -99,10 +95,11 @@ class Agent:
         if sim.cycle == self._last_look and not force:
             return
         self._last_look = sim.cycle
+        world = sim.world
         node = self.node
         roads = sim.sight.roads(node)
         if len(roads):
-            passable = sim.passable_now()[roads]
+            passable = world.passable_now()[roads]
             for r in b.learn_roads(roads, passable, t):
                 ok = bool(b.passable[r])
                 self.outbox.append(Item("cleared" if ok else "blockade", int(r), float(ok), seen=t))
@@ -110,18 +107,18 @@ class Agent:
                     b.drop_requests([r])
         far = sim.far_fires_seen_from(node)
         if len(far):  # from afar only fires show (their fieryness); the rest is seen up close, below
-            self._learn_fires(far, sim.fire_state.fieryness[far], t)
+            self._learn_fires(far, world.fire_state.fieryness[far], t)
         buildings = sim.sight.buildings(node)
         if len(buildings):
-            self._learn_fires(buildings, sim.fire_state.fieryness[buildings], t)
-            for person in sim.humans_in(buildings):
+            self._learn_fires(buildings, world.fire_state.fieryness[buildings], t)
+            for person in world.humans_in(buildings):
                 if not sim.alive[person]:
                     if person not in b.dead:
                         b.learn_dead(int(person))
                         self.outbox.append(Item("dead", int(person), 0.0, seen=t))
                     continue
                 buried = float(sim.humans.buried[person])
-                hurt = sim.waits_for_ambulance(person)
+                hurt = world.waits_for_ambulance(person)
                 building = int(sim.humans.building[person])
                 if b.learn_buried(int(person), building, buried, t, hurt=hurt):
                     topic = "injured" if hurt and buried <= 0 else "buried"
@@ -132,7 +129,7 @@ class Agent:
         changed = b.learn_fires(buildings, fieryness, t)
         if len(changed):
             for k, f in zip(changed.tolist(), b.fieryness[changed].tolist(), strict=True):
-                if 1 <= f <= 3 or f in (5, 6, 7, 8):
+                if f in REPORTED_FIERYNESS:
                     self.outbox.append(Item("fire", k, float(f), seen=t))
 
     def hear(self, items, t: float) -> None:
@@ -253,16 +250,10 @@ class Agent:
         head, tail = int(sim.city.road_head[road]), int(sim.city.road_tail[road])
         nxt = tail if self.node == head else head
         duration = float(sim.city.road_length[road]) / self.speed
-        sim.humans.start_move(self.h, sim.city.node_xy[nxt], sim.now, sim.now + duration)
-        carried = sim.carrying.get(self.h)
-        if carried is not None:  # the person on board moves with the ambulance
-            sim.humans.start_move(carried, sim.city.node_xy[nxt], sim.now, sim.now + duration)
-        sim.road_walkers.setdefault(road, []).append((sim.now, self.h))
+        sim.world.set_off(self.h, road, nxt, duration)  # the person on board, if any, comes along
         yield sim.env.timeout(duration)
-        sim.humans.node[self.h] = nxt
+        sim.world.arrive(self.h, nxt)
         self._advance_route(road)
-        if carried is not None:
-            sim.humans.node[carried] = nxt
 
     def travel(self, target: int, keep_going: Callable[[], bool] | None = None) -> Generator:
         """Walk to ``target``; the generator's value is "arrived", "locked", "aborted" or "dead"."""
@@ -275,7 +266,7 @@ class Agent:
             if route is None:
                 return "locked"
             road = route[0]
-            if not sim.passable_now()[road]:
+            if not sim.world.passable_now()[road]:
                 opened = yield from self.meet_blockade(road)
                 if not opened:
                     continue
@@ -364,8 +355,8 @@ class Agent:
             yield from self.live()
             if self.sim.now == before:  # a turn that took no time (nothing to do, aborted): wait a cycle
                 yield from self.idle()
-        if self.h in self.sim.carrying:  # a team that dies sets its passenger down where it is
-            self.sim.unload(self.h, None)
+        if self.h in self.sim.world.carrying:  # a team that dies sets its passenger down where it is
+            self.sim.world.unload(self.h, None)
         self.flush(force=True)
 
     def live(self) -> Generator:  # pragma: no cover - every kind overrides it

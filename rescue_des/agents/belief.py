@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from rescue_des.hazards.fire import BURNING_HEAVY, BURNING_LITTLE
+
 UNKNOWN = -1.0
 
 
@@ -191,7 +193,7 @@ class Belief:
 
     def burning(self) -> np.ndarray:
         f = self.fieryness
-        return np.flatnonzero((f >= 1) & (f <= 3))
+        return np.flatnonzero((f >= BURNING_HEAVY) & (f <= BURNING_LITTLE))
 
     def learn_buried(self, human: int, building: int, buriedness: float, t: float, hurt: bool = False) -> bool:
         """A person who needs an ambulance: buried (buriedness > 0), or ``hurt`` — a civilian dug

@@ -46,15 +46,15 @@ class Civilian(Agent):
         self.resting = None
 
     def live(self) -> Generator:
-        sim = self.sim
+        sim, world = self.sim, self.sim.world
         h = self.h
         if sim.humans.carried_by[h] >= 0:  # nothing to do until it is set down
             yield sim.waiting.sleep(h, CARRIED)
             return
-        if sim.in_refuge(h):
+        if world.in_refuge(h):
             yield from self.rest()
             return
-        buried, hurt = sim.humans.buried[h] > 0, sim.waits_for_ambulance(h)
+        buried, hurt = sim.humans.buried[h] > 0, world.waits_for_ambulance(h)
         if buried or hurt:  # trapped, or too hurt to walk: call for help and wait
             cycle, phase = sim.cycle, self.index % SHOUT_EVERY
             if cycle % SHOUT_EVERY == phase:
@@ -65,13 +65,13 @@ class Civilian(Agent):
             yield sim.waiting.sleep(h, WAITING, next_shout)  # or sooner, when it is freed, healed, loaded or dies
             return
         if sim.humans.building[h] >= 0:
-            sim.leave_building(h)
-        goal = sim.nearest_refuge_node(self.node)
+            world.leave_building(h)
+        goal = world.nearest_refuge_node(self.node)
         if goal is None:
             yield self.next_cycle()
             return
         if self.node == goal:
-            sim.enter_refuge(h, sim.refuge_at(goal))
+            world.enter_refuge(h, world.refuge_at(goal))
             yield self.next_cycle()
             return
         result = yield from self.travel(goal)
@@ -101,5 +101,5 @@ class Civilian(Agent):
             b.version == version
             and known_at == version
             and oldest >= sim.now - DOUBT_AFTER_CYCLES * sim.dt
-            and sim.nearest_refuge_node(self.node) == goal
+            and sim.world.nearest_refuge_node(self.node) == goal
         )

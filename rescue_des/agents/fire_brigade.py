@@ -27,6 +27,7 @@ from collections.abc import Generator
 import numpy as np
 
 from rescue_des.agents.base import Agent
+from rescue_des.hazards.fire import BURNING, BURNING_HEAVY
 from rescue_des.world import FIRE_BRIGADE
 
 
@@ -35,7 +36,7 @@ class FireBrigade(Agent):
 
     def __init__(self, sim, human: int, index: int) -> None:
         super().__init__(sim, human, index)
-        self.kit = sim.fire_params  # tank, pour rate, reach and refill rates: one place (FireParams)
+        self.kit = sim.world.fire_params  # tank, pour rate, reach and refill rates: one place (FireParams)
         self.water = self.kit.tank_capacity
         self.target: int | None = None
 
@@ -53,7 +54,7 @@ class FireBrigade(Agent):
             weight = self.sim.city.building_total_area[fires] / (1.0 + d / 100.0)
             return int(fires[int(np.argmax(weight))])
         if rule.target == "least_fiery":
-            stage = self.belief.fieryness[fires].astype(float) - 1.0  # 0 heating, 1 burning, 2 inferno
+            stage = self.belief.fieryness[fires].astype(float) - float(BURNING_HEAVY)  # 0 heating, 1 burning, 2 inferno
             return int(fires[int(np.argmin(d + rule.least_fiery_stage_m * stage))])
         return int(fires[int(np.argmin(d))])
 
@@ -77,7 +78,7 @@ class FireBrigade(Agent):
         if not self.in_range(target):
             goal = int(self.sim.city.building_entrance[target])
             result = yield from self.travel(
-                goal, keep_going=lambda: not self.in_range(target) and self.belief.fieryness[target] in (1, 2, 3)
+                goal, keep_going=lambda: not self.in_range(target) and self.belief.fieryness[target] in BURNING
             )
             if result == "locked" and not self.in_range(target):
                 yield from self.be_locked(goal)
@@ -86,20 +87,20 @@ class FireBrigade(Agent):
             yield from self.extinguish(target)
 
     def extinguish(self, building: int) -> Generator:
-        sim = self.sim
-        while self.water > 0 and self.alive and sim.burning_mask()[building]:
+        sim, world = self.sim, self.sim.world
+        while self.water > 0 and self.alive and world.burning_mask()[building]:
             amount = min(self.kit.max_water_per_cycle, self.water)
-            used = sim.pour_water(building, amount)
+            used = world.pour_water(building, amount)
             self.water -= used
             self.act("extinguish", building, f"water={used:.0f}")
             yield self.next_cycle()
             self.perceive()
-            self.belief.learn_fires(np.array([building]), sim.fire_state.fieryness[[building]], sim.now)
+            self.belief.learn_fires(np.array([building]), world.fire_state.fieryness[[building]], sim.now)
             self.flush()
 
     def refill(self) -> Generator:
         sim = self.sim
-        goal, rate = sim.nearest_water(self.node)
+        goal, rate = sim.world.nearest_water(self.node)
         if goal is None:
             yield from self.idle()
             return

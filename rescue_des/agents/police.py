@@ -12,11 +12,17 @@ The choice among the candidates is the scenario's policy (greedy or ε-greedy on
 ``chooser`` is set on the police: an external policy (``rescue_des.rl``'s environments) that
 picks the candidate index. It is a generator function, so that it may wait (yield SimPy events)
 while a learner outside the simulation decides; one that never yields chooses at once.
+
+The police's learner (``police.learner.Learner``) sees the police only through the contexts the
+police builds for it: a ``DecisionContext`` per choice, a ``CycleContext`` when a police cycle
+begins (its reports, its own score estimate, its target), and a ``RewardContext`` that the
+reward accounting (``rewards``) hands over when it settles a path's reward.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Generator
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -26,7 +32,9 @@ from rescue_des.agents.belief import Belief
 from rescue_des.comms import Item
 from rescue_des.events import CoefficientUpdate, Decision, RoadCleared
 from rescue_des.police import features as feat
+from rescue_des.police.learner import CycleContext, DecisionContext, RewardContext, Update
 from rescue_des.police.policy import choose, values
+from rescue_des.score import FIERYNESS_WEIGHT
 from rescue_des.world import POLICE_FORCE
 
 TOP_CANDIDATES = 5
@@ -51,13 +59,9 @@ class PoliceForce(Agent):
         self.worthless = False
         self.cleared_paths = 0
         self.decisions = 0
-        self.pending_rewards: list[tuple[float, int, frozenset[int]]] = []
         self.reports_by_cycle: dict[int, int] = {}  # cycle → blockades reported to this police
+        self._reports = MappingProxyType(self.reports_by_cycle)  # what its learner may read of them
         self._target_roads: tuple[int | None, list[int]] = (None, [])  # the target's roads, as a list
-
-    def blockade_reports(self, cycle: int) -> int:
-        """Cr of the BELBIC paper: blockades other agents reported in that cycle."""
-        return self.reports_by_cycle.get(cycle, 0)
 
     def own_score(self) -> float:
         """The police's estimate of the legacy score from its belief alone (BELBIC's "Score"):
@@ -65,8 +69,8 @@ class PoliceForce(Agent):
         sim, b = self.sim, self.belief
         humans = sim.humans.n
         alive = humans - len(b.dead)
-        weight = np.where(b.fieryness < 0, 1.0, sim.fieryness_weight[np.maximum(b.fieryness, 0)])
-        area = sim.total_area
+        weight = np.where(b.fieryness < 0, 1.0, FIERYNESS_WEIGHT[np.maximum(b.fieryness, 0)])
+        area = sim.city.building_total_area
         ratio = float((weight * area).sum() / max(area.sum(), 1e-9))
         return (alive + alive / max(humans, 1)) * ratio**0.5
 
@@ -128,7 +132,21 @@ class PoliceForce(Agent):
         order = np.argsort(-v, kind="stable")[:TOP_CANDIDATES]
         if k not in order:
             order = np.concatenate([[k], order[:-1]])
-        self.learner.on_decision(c[k], k, float(v[k]), sim.cycle, path=int(cand[k]))
+        for shared in (c, v, alpha, cand):
+            shared.flags.writeable = False  # the learner reads them; the Decision below too
+        ctx = DecisionContext(
+            features=c[k],
+            chosen=int(k),
+            value=float(v[k]),
+            cycle=sim.cycle,
+            path=int(cand[k]),
+            alpha=alpha,
+            police=self.index,
+            candidate_features=c,
+            candidate_values=v,
+            candidate_paths=cand,
+        )
+        self.emit_learning(self.learner.on_decision(ctx))
         self.decisions += 1
         sim.emit(
             Decision(
@@ -160,10 +178,22 @@ class PoliceForce(Agent):
         if all(p[r] == 1 for r in self._target_roads[1]):  # a few roads: scalars beat an array op
             self.worthless = True
 
+    # ---- learning ---------------------------------------------------------------------------
+    def learn_cycle(self) -> None:
+        """A police cycle begins: its learner hears what the police knows of it now."""
+        ctx = CycleContext(
+            cycle=self.sim.cycle, target=self.target, reports=self._reports, police=self.index, estimate=self.own_score
+        )
+        self.emit_learning(self.learner.on_cycle(ctx))
+
+    def rewarded(self, ctx: RewardContext) -> None:
+        """The reward accounting settled the reward of a path this police opened."""
+        self.emit_learning(self.learner.on_reward(ctx))
+
     # ---- acting ---------------------------------------------------------------------------
     def live(self) -> Generator:
-        self.emit_learning(self.learner.on_cycle(self, self.sim.cycle))
-        self.sim.settle_rewards(self)
+        self.learn_cycle()
+        self.sim.rewards.settle_rewards(self)
         path = yield from self.decide()
         if path is None:
             yield from self.explore(self.territory_nodes())
@@ -215,20 +245,21 @@ class PoliceForce(Agent):
                     break
                 return
             # from where it stands it clears every road of the path within clearing distance
+            roads_now = sim.world.roads
             for near in self.within_reach(roads):
-                if sim.roads.cost[near] > 0:
+                if roads_now.cost[near] > 0:
                     yield from self.clear_road(near)
-                    opened += int(sim.roads.cost[near] <= 0)
-            if sim.roads.cost[r] > 0:
+                    opened += int(roads_now.cost[near] <= 0)
+            if roads_now.cost[r] > 0:
                 yield from self.clear_road(r)
-                opened += int(sim.roads.cost[r] <= 0)
+                opened += int(roads_now.cost[r] <= 0)
             yield from self.walk_road(r)
             self.perceive()
             self.flush()
         if not opened:  # open already, or opened by others: nothing of it is this police's work
             return
         self.cleared_paths += 1
-        sim.note_path_cleared(self, path, requesters)
+        sim.rewards.note_path_cleared(self, path, requesters)
 
     def within_reach(self, roads: list[int]) -> list[int]:
         """The roads (of ``roads``) whose nearest point is within ``police.clear_distance`` of the
@@ -257,22 +288,20 @@ class PoliceForce(Agent):
         return True
 
     def clear_road(self, road: int) -> Generator:
-        sim = self.sim
-        while self.alive and sim.roads.cost[road] > 0:
-            rate = float(sim.live["police.clear_rate"])
-            done = sim.roads.clear(road, rate)
-            sim.roads_changed()
-            sim.emit(RoadCleared(sim.now, sim.cycle, self.h, road, done, float(sim.roads.cost[road])))
+        sim, roads = self.sim, self.sim.world.roads
+        while self.alive and roads.cost[road] > 0:
+            done = sim.world.clear_road(road, float(sim.live["police.clear_rate"]))
+            sim.emit(RoadCleared(sim.now, sim.cycle, self.h, road, done, float(roads.cost[road])))
             yield self.next_cycle()
-            self.emit_learning(self.learner.on_cycle(self, sim.cycle))
-        if sim.roads.cost[road] > 0:  # it died before the road was open: nothing to announce
+            self.learn_cycle()
+        if roads.cost[road] > 0:  # it died before the road was open: nothing to announce
             return
         self.belief.learn_road(road, True, sim.now)
         self.belief.drop_requests([road])
         self.tell(Item("cleared", road, 1.0, seen=sim.now))
         self.flush()
 
-    def emit_learning(self, update: dict | None) -> None:
+    def emit_learning(self, update: Update | None) -> None:
         if not update:
             return
         sim = self.sim

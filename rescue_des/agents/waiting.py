@@ -34,7 +34,8 @@ class WaitingCivilians:
         that is not a refuge), or 0."""
         sim, h = self.sim, self.sim.humans
         carried = h.carried_by >= 0
-        waiting = ~carried & ~sim.in_refuge_all() & ((h.buried > 0) | ((h.building >= 0) & sim.hurt_all()))
+        world = sim.world
+        waiting = ~carried & ~world.in_refuge_all() & ((h.buried > 0) | ((h.building >= 0) & world.hurt_all()))
         out = np.zeros(h.n, np.int8)
         out[waiting] = WAITING
         out[carried] = CARRIED

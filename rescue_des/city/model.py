@@ -15,8 +15,6 @@ import numpy as np
 if TYPE_CHECKING:
     import networkx as nx
 
-MATERIAL_NAMES = ("wood", "steel", "concrete")
-
 
 def building_at_node(node: int, entrance: np.ndarray, building_xy: np.ndarray, node_xy: np.ndarray) -> int:
     """The building a civilian placed on a node (or a road, or a GML road area) goes into, since

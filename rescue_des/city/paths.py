@@ -27,10 +27,6 @@ class Paths:
     def members(self, p: int) -> np.ndarray:
         return self.roads[self.offsets[p] : self.offsets[p + 1]]
 
-    def sum_over_roads(self, values: np.ndarray) -> np.ndarray:
-        """Per-path sum of a per-road quantity (e.g. repair cost), vectorised."""
-        return np.bincount(self.road_path, weights=values, minlength=self.n_paths)
-
     def any_over_roads(self, mask: np.ndarray) -> np.ndarray:
         return np.bincount(self.road_path, weights=mask.astype(np.float64), minlength=self.n_paths) > 0
 

@@ -40,13 +40,43 @@ Choices of ours (docs/calibration.md):
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from enum import IntEnum
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
-UNBURNT, BURNING_HEAVY, BURNING_HALF, BURNING_LITTLE, WATER_DAMAGE = 0, 1, 2, 3, 4
-EXTINGUISHED_HEAVY, EXTINGUISHED_HALF, EXTINGUISHED_LITTLE, BURNT_OUT = 5, 6, 7, 8
+
+class Fieryness(IntEnum):
+    """A building's fire state, numbered as RCRS numbers it (``FireState.fieryness``)."""
+
+    UNBURNT = 0
+    BURNING_HEAVY = 1  # burning with at least 66 % of its fuel left (RCRS: heating)
+    BURNING_HALF = 2  # at least 33 % (RCRS: burning)
+    BURNING_LITTLE = 3  # less (RCRS: inferno)
+    WATER_DAMAGE = 4  # never burnt, wetted
+    EXTINGUISHED_HEAVY = 5  # put out in the band of 1
+    EXTINGUISHED_HALF = 6
+    EXTINGUISHED_LITTLE = 7
+    BURNT_OUT = 8
+
+
+#: the states as plain ints, for arrays: numpy compares an array with an int many times faster
+#: than with an enum member
+(
+    UNBURNT,
+    BURNING_HEAVY,
+    BURNING_HALF,
+    BURNING_LITTLE,
+    WATER_DAMAGE,
+    EXTINGUISHED_HEAVY,
+    EXTINGUISHED_HALF,
+    EXTINGUISHED_LITTLE,
+    BURNT_OUT,
+) = (int(f) for f in Fieryness)
+BURNING = (BURNING_HEAVY, BURNING_HALF, BURNING_LITTLE)
+#: the states an agent that sees them reports (a fire, a fire put out, a burnt-out building)
+REPORTED_FIERYNESS = frozenset({*BURNING, EXTINGUISHED_HEAVY, EXTINGUISHED_HALF, EXTINGUISHED_LITTLE, BURNT_OUT})
 
 #: fieryness before → fieryness possible after one operation (step, ignite or apply_water).
 ALLOWED_TRANSITIONS: dict[int, frozenset[int]] = {
@@ -97,7 +127,6 @@ class FireParams:
     tank_capacity: float = 110000.0  # water a brigade carries
     refill_refuge: float = 10000.0  # water per cycle refilled at a refuge
     refill_hydrant: float = 8000.0  # water per cycle refilled at a hydrant
-    ignition_rate: float = 0.0  # optional Poisson rate of new ignitions per cycle (whole city)
 
 
 @dataclass(frozen=True)
@@ -267,15 +296,17 @@ def _fieryness(
     ratio = np.divide(fuel, fuel0, out=np.zeros_like(fuel), where=fuel0 > 0)
     band = np.where(ratio >= params.band_heavy, 0, np.where(ratio >= params.band_half, 1, 2))
     burning = burnable & (temp >= params.ignition_point) & (fuel > 0)
-    was_on_fire = ((prev >= 1) & (prev <= 3)) | ((prev >= 5) & (prev <= 7))
+    was_on_fire = ((prev >= BURNING_HEAVY) & (prev <= BURNING_LITTLE)) | (
+        (prev >= EXTINGUISHED_HEAVY) & (prev <= EXTINGUISHED_LITTLE)
+    )
     burnt = (prev == BURNT_OUT) | (burnable & (fuel <= 0))
     out = np.where(
         burnt,
         BURNT_OUT,
         np.where(
             burning,
-            1 + band,
-            np.where(was_on_fire, 5 + band, np.where(water_damage, WATER_DAMAGE, UNBURNT)),
+            BURNING_HEAVY + band,
+            np.where(was_on_fire, EXTINGUISHED_HEAVY + band, np.where(water_damage, WATER_DAMAGE, UNBURNT)),
         ),
     )
     return out.astype(np.int8)

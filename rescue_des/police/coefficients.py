@@ -8,12 +8,15 @@ A store is human-readable JSON (indent 2, sorted keys)::
      "run": {...optional provenance: scenario, seed, score...}}
 
 ``police`` is keyed by police index, as ``Simulation.export_coefficients()`` returns it; a
-police the store lacks starts fresh. Saving is atomic: the JSON goes to a temporary file in the
-same folder, is fsynced, and replaces the old store with ``os.replace`` — a crash leaves the old
-store or the new one, never half of either. Every bad input raises ``CoefficientsError`` with one
-line naming the file and the key: the learner state too (``check_store`` checks every field a
-learner's ``load`` reads back), and a file that is not a store at all (a device, a pipe, a file of
-more than ``json_input.MAX_JSON_BYTES``, JSON nested too deeply or with an integer too long to read).
+police the store lacks starts fresh. A plug-in learner's store has its spec as ``method``
+(``package.module:Class``, police/registry.py) and whatever its ``state()`` returns beside α,
+JSON-ready; only α is checked here, the rest is the plug-in's to read back in ``load``. Saving
+is atomic: the JSON goes to a temporary file in the same folder, is fsynced, and replaces the old
+store with ``os.replace`` — a crash leaves the old store or the new one, never half of either.
+Every bad input raises ``CoefficientsError`` with one line naming the file and the key: the
+learner state too (``check_store`` checks every field a built-in learner's ``load`` reads back),
+and a file that is not a store at all (a device, a pipe, a file of more than
+``json_input.MAX_JSON_BYTES``, JSON nested too deeply or with an integer too long to read).
 """
 
 from __future__ import annotations
@@ -27,11 +30,12 @@ from rescue_des.errors import CoefficientsError, read_input
 from rescue_des.json_input import MAX_JSON_BYTES, is_finite, read_json, shown
 from rescue_des.police.features import FEATURE_NAMES, N_FEATURES
 from rescue_des.police.learners.belbic import CHOSEN_RANGE, EP_WINDOW
+from rescue_des.police.registry import BUILTINS, coefficient_methods, is_store_method
 
 FORMAT = "rescue_des.coefficients"
 VERSION = 1
-METHODS = ("uniform", "expert", "belbic", "prl")
-LEARNING = ("belbic", "prl")  # the methods whose store carries learner state
+METHODS = coefficient_methods()  # the built-in ones; a plug-in's store is of its spec (police.registry)
+LEARNING = tuple(m for m in METHODS if BUILTINS[m].learns)  # built-in methods whose store carries learner state
 MATRICES = {"belbic": ("G_a", "G_o")}  # learner state that must be (8, 3) finite numbers
 MAX_COUNT = 2**53  # cycles and counts: exact as floats, so ∂²Ep/∂t² of stored cycles cannot overflow
 
@@ -69,8 +73,8 @@ def check_store(store, path: str | Path) -> dict:
     if store.get("version") != VERSION:
         fail("version", f"{_is(store, 'version')}, this build reads version {VERSION}")
     method = store.get("method")
-    if method not in METHODS:
-        fail("method", f"{_is(store, 'method')}, expected one of {', '.join(METHODS)}")
+    if not is_store_method(method):
+        fail("method", f"{_is(store, 'method')}, expected one of {', '.join(METHODS)} or a plug-in learner's spec")
     if store.get("feature_names", list(FEATURE_NAMES)) != list(FEATURE_NAMES):
         fail("feature_names", f"do not match this build's {N_FEATURES} features ({', '.join(FEATURE_NAMES)})")
     police = store.get("police")

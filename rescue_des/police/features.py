@@ -14,11 +14,12 @@ feature, buried or locked police, is 0 on every path. It stays, as both papers l
 
 from __future__ import annotations
 
+from collections.abc import Container, Mapping
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
-from rescue_des.agents.belief import Belief
 from rescue_des.city.prepared import PreparedCity
 from rescue_des.world import AMBULANCE_TEAM, CIVILIAN, FIRE_BRIGADE, POLICE_FORCE
 
@@ -34,6 +35,18 @@ FEATURE_NAMES = (
 )
 N_FEATURES = len(FEATURE_NAMES)
 KIND_FEATURE = {AMBULANCE_TEAM: 3, FIRE_BRIGADE: 4, POLICE_FORCE: 5, CIVILIAN: 6}
+
+
+class PathBelief(Protocol):
+    """What the features read of a police's belief (``agents.belief.Belief`` is one): the police
+    package knows the agents only through this, so it imports nothing of them."""
+
+    locked: Mapping[int, tuple[int, int, float]]  # agent → (road it is locked on, its kind, when heard)
+    buried: Mapping[int, tuple[int, float, float]]  # human → (building, buriedness, when heard)
+    dead: Container[int]
+    requests: Mapping[int, set[int]]  # road → who asked for it to be cleared
+
+    def burning(self) -> np.ndarray: ...
 
 
 @dataclass(frozen=True)
@@ -83,7 +96,12 @@ def saturating(n: np.ndarray) -> np.ndarray:
 
 
 def path_counts(
-    n_paths: int, belief: Belief, road_path: np.ndarray, geometry: PathGeometry, entrance: np.ndarray, kinds: np.ndarray
+    n_paths: int,
+    belief: PathBelief,
+    road_path: np.ndarray,
+    geometry: PathGeometry,
+    entrance: np.ndarray,
+    kinds: np.ndarray,
 ) -> np.ndarray:
     """(P, 8) raw counts for the count features (columns 3–7); distance columns left at 0."""
     counts = np.zeros((n_paths, N_FEATURES))
@@ -105,7 +123,7 @@ def path_counts(
 def features(
     candidates: np.ndarray,
     police_xy: np.ndarray,
-    belief: Belief,
+    belief: PathBelief,
     geometry: PathGeometry,
     counts: np.ndarray,
     building_xy: np.ndarray,

@@ -32,7 +32,10 @@ from rescue_des.city.prepared import PreparedCity, prepare_city
 from rescue_des.engine import Simulation
 from rescue_des.errors import RescueDesError
 from rescue_des.police.features import N_FEATURES
+from rescue_des.police.learner import RewardContext, Update
 from rescue_des.police.learners.fixed import FixedCoefficients
+from rescue_des.police.registry import check_method as check_police_method
+from rescue_des.police.registry import coefficient_methods
 from rescue_des.scenario import Scenario
 from rescue_des.world import POLICE_FORCE
 
@@ -40,9 +43,7 @@ RewardMode = Literal["prl", "score", "both"]
 IllegalAction = Literal["raise", "wrap"]
 REWARDS: tuple[str, ...] = ("prl", "score", "both")
 ILLEGAL: tuple[str, ...] = ("raise", "wrap")
-FIXED_POLICE: tuple[str, ...] = ("uniform", "expert", "belbic", "prl")
-#: the observation of one police (``Dict`` keys, in the space's order)
-OBS_KEYS = ("action_mask", "cycle", "features", "position")
+FIXED_POLICE: tuple[str, ...] = coefficient_methods()  # and plug-in learners' specs (police/registry.py)
 #: the most candidate rows an environment takes (a decision has at most a few hundred candidates:
 #: 394 for a free police of the default city); the observation holds ``max_candidates`` × 8 floats
 MAX_CANDIDATES = 10_000
@@ -115,8 +116,8 @@ class _Collector(FixedCoefficients):
         super().__init__("uniform", np.ones(N_FEATURES))
         self._collect = collect
 
-    def on_cleared(self, police, path: int, reward: float, parts: dict | None = None) -> dict | None:
-        self._collect(police.index, float(reward))
+    def on_reward(self, ctx: RewardContext) -> Update | None:
+        self._collect(ctx.police, float(ctx.reward))
         return None
 
 
@@ -355,10 +356,11 @@ class Episode:
 
     # ---- what a learner sees ---------------------------------------------------------------
     def alive(self, index: int) -> bool:
-        return bool(self.sim.alive[self.police[index].h])
+        return bool(self.sim.world.alive[self.police[index].h])
 
     def score(self) -> float:
-        return float(self.sim.samples[-1].score) if self.sim.samples else 0.0
+        samples = self.sim.sampler.samples
+        return float(samples[-1].score) if samples else 0.0
 
     def observation(self, index: int, options: Options | None = None) -> dict[str, np.ndarray]:
         """Fresh arrays every call (learners keep them); an empty mask when it has nothing to choose."""
@@ -410,7 +412,7 @@ def check_common(
     choice("reward", reward, REWARDS)
     choice("illegal_action", illegal, ILLEGAL)
     if isinstance(others, str):
-        choice("others", others, FIXED_POLICE)
+        check_police_method(others, "others", FIXED_POLICE)
     elif not callable(others):
         raise TypeError(f"others must be one of {', '.join(FIXED_POLICE)} or a policy callable(obs) -> row")
     if not is_int(limit) or not 1 <= int(limit) <= MAX_CANDIDATES:

@@ -49,6 +49,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from rescue_des.police.features import N_FEATURES
+from rescue_des.police.learner import CycleContext, DecisionContext, RewardContext, Update
 
 EP_WINDOW = 3  # the last Ep samples kept: three make the second difference of the emotional cue
 CHOSEN_RANGE = (0.0, 10.0)  # the c_ik of the last decision, clipped to the features' range
@@ -120,11 +121,13 @@ class Belbic:
         zeros = np.zeros((N_FEATURES, N_INPUTS))
         return cls(config or BelbicConfig(), np.ones(N_FEATURES), zeros.copy(), zeros.copy())
 
-    def on_decision(self, features: np.ndarray, chosen: int, value: float, cycle: int, path: int | None = None) -> None:
-        self.chosen = np.clip(np.nan_to_num(np.asarray(features, dtype=float)), *CHOSEN_RANGE)
-        self.value = float(np.nan_to_num(value))
+    def on_decision(self, ctx: DecisionContext) -> Update | None:
+        self.chosen = np.clip(np.nan_to_num(np.asarray(ctx.features, dtype=float)), *CHOSEN_RANGE)
+        self.value = float(np.nan_to_num(ctx.value))
+        return None
 
-    def on_cycle(self, police, cycle: int) -> dict | None:
+    def on_cycle(self, ctx: CycleContext) -> Update | None:
+        cycle = ctx.cycle
         if cycle < self.last_cycle:  # a new run: see the module docstring
             self.Pr, self.ep, self.ep_cycles, self.folded, self.chosen = 0.0, [], [], -1, None
         if cycle == self.last_cycle:
@@ -133,11 +136,11 @@ class Belbic:
         cfg = self.config
         cr = 0.0
         for past in range(self.folded + 1, cycle):  # eq. 7, a completed cycle at a time
-            cr_c = float(police.blockade_reports(past))
+            cr_c = float(ctx.reports_in(past))
             self.Pr = cfg.beta * self.Pr + cr_c
             cr += cr_c
         self.folded = max(self.folded, cycle - 1)
-        score = float(police.own_score())
+        score = ctx.score
         ep = cfg.eta * score - self.Pr  # eq. 7
         self.ep, self.ep_cycles = [*self.ep, ep][-EP_WINDOW:], [*self.ep_cycles, cycle][-EP_WINDOW:]
         if len(self.ep) < 3 or self.chosen is None:
@@ -157,7 +160,7 @@ class Belbic:
         signals |= {"A": float(A.mean()), "O": float(O.mean()), "MO": float(MO.mean())}
         return {"alpha_before": before.copy(), "alpha_after": self.alpha.copy(), "signals": signals}
 
-    def on_cleared(self, police, path: int, reward: float, parts: dict | None = None) -> dict | None:
+    def on_reward(self, ctx: RewardContext) -> Update | None:
         """BELBIC learns from its emotional cue, not from the reward of a path."""
         return None
 

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rescue_des.police.features import N_FEATURES
+from rescue_des.police.learner import CycleContext, DecisionContext, RewardContext, Update
 
 EXPERT_ALPHA = (1.5, 1.0, 2.0, 2.5, 2.5, 1.0, 1.5, 3.0)
 
@@ -30,13 +31,14 @@ class FixedCoefficients:
     method: str
     alpha: np.ndarray = field(default_factory=lambda: np.ones(N_FEATURES))
 
-    def on_decision(self, features: np.ndarray, chosen: int, value: float, cycle: int, path: int | None = None) -> None:
+    def on_decision(self, ctx: DecisionContext) -> Update | None:
         """Fixed sets do not learn."""
-
-    def on_cycle(self, police, cycle: int) -> dict | None:
         return None
 
-    def on_cleared(self, police, path: int, reward: float, parts: dict | None = None) -> dict | None:
+    def on_cycle(self, ctx: CycleContext) -> Update | None:
+        return None
+
+    def on_reward(self, ctx: RewardContext) -> Update | None:
         return None
 
     def state(self) -> dict:

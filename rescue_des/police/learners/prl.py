@@ -18,9 +18,9 @@ Choices where the paper is open, and why:
 - The shares use α and V as they were at the decision (stored with its Pₖ), so a reward settled
   after other updates still splits exactly γ·R′; the step is added to the current α.
 - Decisions are kept by the path they chose, so a reward finds its own decision however late it
-  is settled. The police names the path in ``on_decision(..., path=)`` when it can; otherwise the
-  decision is bound to ``police.target`` at the next ``on_cycle``, and an unbound last decision
-  answers a reward for a path the learner has not seen.
+  is settled. The police names the path in the decision's context (``ctx.path``) when it can;
+  otherwise the decision is bound to the police's target at the next ``on_cycle``, and an unbound
+  last decision answers a reward for a path the learner has not seen.
 - α is clipped to [alpha_floor, alpha_ceiling] so it stays finite and positive whatever comes.
 - ``state()`` holds α (and the count of updates); decisions awaiting a reward are not saved —
   the engine settles every reward before a run ends, and a new run makes its own decisions.
@@ -33,6 +33,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from rescue_des.police.features import N_FEATURES
+from rescue_des.police.learner import CycleContext, DecisionContext, RewardContext, Update
 
 
 @dataclass
@@ -74,23 +75,24 @@ class Prl:
     def fresh(cls, config: PrlConfig | None = None) -> Prl:
         return cls(config or PrlConfig(), np.ones(N_FEATURES))
 
-    def on_decision(self, features: np.ndarray, chosen: int, value: float, cycle: int, path: int | None = None) -> None:
-        choice = Choice(np.nan_to_num(np.asarray(features, dtype=float)), self.alpha.copy(), float(value), int(cycle))
+    def on_decision(self, ctx: DecisionContext) -> Update | None:
+        features = np.nan_to_num(np.asarray(ctx.features, dtype=float))
+        choice = Choice(features, self.alpha.copy(), float(ctx.value), int(ctx.cycle))
         self.unbound = choice
-        if path is not None:
-            self.chosen[int(path)], self.unbound = choice, None
-
-    def on_cycle(self, police, cycle: int) -> dict | None:
-        target = getattr(police, "target", None)
-        if self.unbound is not None and target is not None:
-            self.chosen[int(target)], self.unbound = self.unbound, None
+        if ctx.path is not None:
+            self.chosen[int(ctx.path)], self.unbound = choice, None
         return None
 
-    def on_cleared(self, police, path: int, reward: float, parts: dict | None = None) -> dict | None:
-        choice = self.chosen.pop(int(path), None)
+    def on_cycle(self, ctx: CycleContext) -> Update | None:
+        if self.unbound is not None and ctx.target is not None:
+            self.chosen[int(ctx.target)], self.unbound = self.unbound, None
+        return None
+
+    def on_reward(self, ctx: RewardContext) -> Update | None:
+        choice = self.chosen.pop(int(ctx.path), None)
         if choice is None:
             choice, self.unbound = self.unbound, None
-        reward = float(reward)
+        reward, parts = float(ctx.reward), ctx.parts
         if choice is None or not np.isfinite(reward) or reward <= 0:
             return None
         if not np.isfinite(choice.value) or abs(choice.value) < self.config.v_eps:

@@ -1,7 +1,7 @@
 """A synthetic event stream for a prepared city: drives the sinks without the engine.
 
-Used by the recording tests and ``bench/bench_recording_sinks.py``, and handy to look at the
-viewer layout. The physics is fake but the shapes and the order are the engine's: per cycle,
+Used by the recording tests and ``bench/bench_recording_sinks.py`` (``from tests.synthetic
+import ...``, the checkout's root on the path), and handy to look at the viewer layout. The physics is fake but the shapes and the order are the engine's: per cycle,
 actions, messages, road clearing, decisions and coefficient updates, then ``CycleState`` and
 ``ScoreSample``; fires grow 1→3 and burn out (8) or are put out (4..7); blockades shrink as the
 police clear them. Same city and seed give the same stream.
@@ -15,8 +15,9 @@ import numpy as np
 
 from rescue_des import events as ev
 from rescue_des.city.prepared import PreparedCity
+from rescue_des.hazards.fire import BURNING_HEAVY, BURNING_LITTLE, BURNT_OUT, UNBURNT, WATER_DAMAGE
 from rescue_des.police.features import FEATURE_NAMES
-from rescue_des.world import KIND_NAMES, POLICE_FORCE
+from rescue_des.world import CIVILIAN, KIND_NAMES, POLICE_FORCE, Kind
 
 HP_FULL = 10_000
 
@@ -24,7 +25,7 @@ HP_FULL = 10_000
 def human_kinds(prepared: PreparedCity) -> np.ndarray:
     pop = prepared.city.population
     sizes = (len(pop.civilians), len(pop.fire_brigades), len(pop.police_forces), len(pop.ambulance_teams))
-    return np.concatenate([np.full(n, k, np.int8) for k, n in enumerate(sizes)])
+    return np.concatenate([np.full(n, k, np.int8) for k, n in zip(Kind, sizes, strict=True)])
 
 
 def synthetic_meta(name: str = "synthetic", seed: int = 0, cycles: int = 20, cycle_seconds: float = 60.0) -> dict:
@@ -54,7 +55,7 @@ def synthetic_events(
     )
     nodes = nodes.astype(np.int64)
     xy = np.where(
-        (kind == 0)[:, None],
+        (kind == CIVILIAN)[:, None],
         city.building_xy[np.concatenate([pop.civilians, np.zeros(n_h - len(pop.civilians), np.int64)]).astype(int)],
         city.node_xy[nodes],
     ).astype(float)
@@ -74,7 +75,8 @@ def synthetic_events(
         t = c * dt
         if c == 1:
             block = np.where(rng.random(n_r) < 0.35, city.road_width * rng.uniform(0.3, 1.0, n_r), 0.0)
-            buried[kind == 0] = np.where(rng.random(int((kind == 0).sum())) < 0.3, rng.integers(10, 60), 0)
+            civilians = kind == CIVILIAN
+            buried[civilians] = np.where(rng.random(int(civilians.sum())) < 0.3, rng.integers(10, 60), 0)
             yield ev.Earthquake(
                 t,
                 c,
@@ -85,7 +87,7 @@ def synthetic_events(
                 brokenness=np.round(rng.uniform(0, 1, n_b), 3),
             )
             start = pop.fire_points if len(pop.fire_points) else rng.choice(n_b, 1)
-            fier[start] = 1
+            fier[start] = BURNING_HEAVY
             yield ev.Ignition(t, c, buildings=tuple(int(b) for b in start), cause="fire_point")
         if c == cycles // 2 and c > 1:
             extra = rng.random(n_r) < 0.05
@@ -98,24 +100,24 @@ def synthetic_events(
             )
 
         # fire: burning buildings age, heat their neighbours, some are put out, others burn out
-        burning = (fier >= 1) & (fier <= 3)
+        burning = (fier >= BURNING_HEAVY) & (fier <= BURNING_LITTLE)
         burn_age[burning] += 1
-        fier[burning & (burn_age > 2)] = np.minimum(fier[burning & (burn_age > 2)] + 1, 3)
-        fier[burning & (burn_age > 10)] = 8
+        fier[burning & (burn_age > 2)] = np.minimum(fier[burning & (burn_age > 2)] + 1, BURNING_LITTLE)
+        fier[burning & (burn_age > 10)] = BURNT_OUT
         out = burning & (rng.random(n_b) < 0.03)
-        fier[out] = 4 + np.minimum(burn_age[out] // 3, 3).astype(np.int8)
+        fier[out] = WATER_DAMAGE + np.minimum(burn_age[out] // 3, 3).astype(np.int8)  # wet, or put out
         if dist is not None and burning.any():
-            near = (dist[burning] < 45).any(axis=0) & (fier == 0) & ~special
+            near = (dist[burning] < 45).any(axis=0) & (fier == UNBURNT) & ~special
             new = np.flatnonzero(near & (rng.random(n_b) < 0.15))
             if len(new):
-                fier[new] = 1
+                fier[new] = BURNING_HEAVY
                 yield ev.Ignition(t, c, buildings=tuple(int(b) for b in new), cause="random")
-        temp = np.where((fier >= 1) & (fier <= 3), 300.0 + 200.0 * fier, np.maximum(temp * 0.9, 20.0)).astype(
-            np.float32
-        )
+        temp = np.where(
+            (fier >= BURNING_HEAVY) & (fier <= BURNING_LITTLE), 300.0 + 200.0 * fier, np.maximum(temp * 0.9, 20.0)
+        ).astype(np.float32)
 
         # agents move toward a node; police clear roads and decide
-        moving = kind != 0
+        moving = kind != CIVILIAN
         arrive = moving & (np.linalg.norm(goal - xy, axis=1) < 1.0)
         goal[arrive] = city.node_xy[rng.integers(0, city.n_nodes, int(arrive.sum()))]
         step = goal - xy
@@ -168,7 +170,7 @@ def synthetic_events(
                 )
         block = np.maximum(block - rng.uniform(0, 0.1, n_r) * (block > 0), 0.0)
         block[block < 0.2] = 0.0
-        for s in rng.choice(np.flatnonzero(kind != 0), size=min(3, int((kind != 0).sum())), replace=False):
+        for s in rng.choice(np.flatnonzero(moving), size=min(3, int(moving.sum())), replace=False):
             yield ev.Message(
                 t,
                 c,
@@ -199,7 +201,7 @@ def synthetic_events(
             human_hp=hp.astype(np.int32),
             human_buried=buried.copy(),
         )
-        civ = kind == 0
+        civ = kind == CIVILIAN
         yield ev.ScoreSample(
             t,
             c,
@@ -208,8 +210,8 @@ def synthetic_events(
             humans_alive=int(np.count_nonzero(hp > 0)),
             civilians_alive=int(np.count_nonzero(hp[civ] > 0)),
             hp_ratio=float(hp.sum() / (HP_FULL * n_h)) if n_h else 1.0,
-            building_ratio=float(np.mean((fier == 0) | (fier == 4))) if n_b else 1.0,
-            burning_buildings=int(np.count_nonzero((fier >= 1) & (fier <= 3))),
-            burnt_buildings=int(np.count_nonzero(fier == 8)),
+            building_ratio=float(np.mean((fier == UNBURNT) | (fier == WATER_DAMAGE))) if n_b else 1.0,
+            burning_buildings=int(np.count_nonzero((fier >= BURNING_HEAVY) & (fier <= BURNING_LITTLE))),
+            burnt_buildings=int(np.count_nonzero(fier == BURNT_OUT)),
             blocked_roads=int(np.count_nonzero(city.road_width - block < 2.0)),
         )
