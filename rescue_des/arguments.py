@@ -14,12 +14,13 @@ import numpy as np
 from rescue_des.city.load import scenario_at
 from rescue_des.errors import CoefficientsError
 from rescue_des.json_input import is_finite, shown
-from rescue_des.police.coefficients import LEARNING
 from rescue_des.police.features import N_FEATURES
+from rescue_des.police.registry import check_method as check_police_method
+from rescue_des.police.registry import is_store_method, known_methods, learns
 from rescue_des.scenario import MAX_CYCLES, MAX_SEED, Scenario
 
 RESPONDERS = ("all", "none")
-POLICE_MODES = ("uniform", "expert", "fixed", "belbic", "prl", "none")
+POLICE_MODES = known_methods()  # and plug-in learners' specs (police/registry.py)
 
 
 def is_int(value: Any) -> bool:
@@ -58,27 +59,27 @@ def checked_coefficients(coefficients: Any, method: str) -> dict | None:
     """What ``coefficients=`` may be: None, a store's path, a store (or ``export_coefficients()``'s
     ``{"method", "police"}``), or one α for every police (``{"alpha": [8 numbers ≥ 0]}``, the
     landscape's fixed rows). A store must be for the run's learning method."""
-    from rescue_des.police.coefficients import METHODS, build_store, check_method, check_store, load_coefficients
+    from rescue_des.police.coefficients import build_store, check_method, check_store, load_coefficients
 
     if coefficients is None:
         return None
     where = "coefficients="
     if isinstance(coefficients, str | Path):
         store = load_coefficients(coefficients)
-        if method in LEARNING:
+        if learns(method):
             check_method(store, method, coefficients)
         return store
     if not isinstance(coefficients, dict):
         raise TypeError(f"coefficients must be a store (dict), its path or None, not {type(coefficients).__name__}")
-    if method in LEARNING and "method" in coefficients:
+    if learns(method) and "method" in coefficients:
         check_method(coefficients, method, where)
     if "police" in coefficients:
         if "format" in coefficients:
             check_store(coefficients, where)
         else:  # export_coefficients()'s body ("fixed" runs export theirs too): its α are what is checked
             body = dict(coefficients)
-            if body.get("method") not in METHODS:
-                body["method"] = method if method in METHODS else "uniform"
+            if not is_store_method(body.get("method")):
+                body["method"] = method if is_store_method(method) else "uniform"
             check_store(build_store(body), where)
         return coefficients
     alpha = coefficients.get("alpha")
@@ -103,5 +104,11 @@ def check_run(scenario: Any, seed: Any, cycles: Any, responders: Any, police: An
         whole_number("cycles", cycles, 1, MAX_CYCLES)
     choice("responders", responders, RESPONDERS)
     if police is not None:
-        choice("police", police, POLICE_MODES)
+        check_police_method(police, "police", POLICE_MODES)
+    elif responders == "all":  # the scenario's own, a plug-in perhaps: resolved before the run starts
+        from rescue_des.errors import ScenarioError
+
+        check_police_method(
+            scenario.police.coefficients, "key police.coefficients", error=ScenarioError, path=scenario.source
+        )
     return scenario

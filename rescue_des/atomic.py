@@ -9,6 +9,7 @@ still checked here first.
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
 import tempfile
@@ -43,7 +44,10 @@ def check_output_folder(folder: str | Path, option: str) -> Path:
         folder.mkdir(parents=True, exist_ok=True)
         tempfile.TemporaryFile(dir=folder).close()
     except OSError as exc:
-        raise OutputError(f"{option}: cannot write in this folder ({exc.strerror})", path=folder) from None
+        reason = exc.strerror
+        if exc.errno == errno.ENOENT and folder.is_dir():  # /proc: the folder is there but takes no new file
+            reason = "it takes no new files"
+        raise OutputError(f"{option}: cannot write in this folder ({reason})", path=folder) from None
     return folder
 
 

@@ -1,25 +1,35 @@
 """The ``rescue-des`` command: argument handling only; the work lives in the modules it calls.
 
-Every mistake, on the command line or in a file, becomes one line on stderr and exit code 2
-(``RescueDesError``, and what typer raises for usage errors); Ctrl-C becomes one line saying
-what was kept and exit code 130 (``Interrupted``). Never a traceback for either.
+Every mistake, on the command line or in a file, and every write that fails (a full disk),
+becomes one line on stderr and exit code 2 (``RescueDesError``, what typer raises for usage
+errors, an ``OSError``); Ctrl-C becomes one line saying what was kept and exit code 130
+(``Interrupted``), SIGTERM the same with 143, from the first import on; a closed stdout
+(``| head``) ends quietly with 141. Never a traceback for any of them.
 """
 
 from __future__ import annotations
 
-import json
 import sys
-from collections.abc import Sequence
-from dataclasses import replace
-from pathlib import Path
-from typing import Annotated
 
-import typer
+try:  # Ctrl-C (or SIGTERM, where taken as Ctrl-C) while the command loads: one line, never a traceback
+    import json
+    from collections.abc import Sequence
+    from dataclasses import replace
+    from pathlib import Path
+    from typing import Annotated
 
-import rescue_des
-from rescue_des.city.load import scenario_at
-from rescue_des.errors import Interrupted, RescueDesError, UsageError
-from rescue_des.scenario import MAX_CYCLES, MAX_SEED
+    import typer
+
+    import rescue_des
+    from rescue_des.city.load import scenario_at
+    from rescue_des.errors import STOPS, Interrupted, RescueDesError, Terminated, UsageError
+    from rescue_des.scenario import MAX_CYCLES, MAX_SEED
+except BaseException as _stop:
+    _term = type(_stop).__name__ == "Terminated"
+    if not (_term or isinstance(_stop, KeyboardInterrupt)):
+        raise
+    print(f"{'terminated (SIGTERM)' if _term else 'interrupted'} while starting; nothing was done", file=sys.stderr)
+    raise SystemExit(143 if _term else 130) from None
 
 #: bounds of the counts that only the command line gives (cycles and seeds share the scenario's)
 MAX_RUNS = 10_000
@@ -41,6 +51,18 @@ app.add_typer(map_app, name="map")
 app.add_typer(scenario_app, name="scenario")
 app.add_typer(maps_app, name="maps")
 
+
+def _whole(value: str | int) -> int:
+    """A count as the command line takes it: digits only, as in a scenario file (``--seed 1.0``
+    is refused there too, and by the Python API)."""
+    if isinstance(value, int):
+        return value  # a default
+    text = value.strip()
+    if not text.lstrip("-").isdigit():
+        raise typer.BadParameter(f"expected a whole number (an integer such as 3), got {value!r}")
+    return int(text)
+
+
 Scenario_ = Annotated[
     Path | None,
     typer.Argument(
@@ -49,7 +71,8 @@ Scenario_ = Annotated[
     ),
 ]
 Cycles = Annotated[
-    int | None, typer.Option(metavar="N", help=f"Cycles per run, 1-{MAX_CYCLES:,} (default: the scenario's).")
+    int | None,
+    typer.Option(metavar="N", parser=_whole, help=f"Cycles per run, 1-{MAX_CYCLES:,} (default: the scenario's)."),
 ]
 MAP_DIR_HELP = (
     "A folder that holds map folders, searched for a scenario's [map] path (repeatable; also $RESCUE_DES_MAPS)."
@@ -107,6 +130,30 @@ def _choice(option: str, value: str | None, choices: Sequence[str]) -> None:
         raise UsageError(f"{option}: expected {', '.join(choices[:-1])} or {choices[-1]}, got {value!r}")
 
 
+def _methods(which: str) -> str:
+    """The registry's built-in police methods of a list, for an option's help."""
+    from rescue_des.police import registry
+
+    return " | ".join(getattr(registry, which)())
+
+
+def _police_method(option: str, value: str | None, which: str, scenario=None) -> None:
+    """A police method of the registry (``which``: its list of built-ins) or a plug-in that loads;
+    with ``scenario``, the scenario's own (its error names the file)."""
+    if value is not None:
+        from rescue_des.errors import ScenarioError
+        from rescue_des.police import registry
+
+        error, path = (UsageError, None) if scenario is None else (ScenarioError, scenario.source)
+        registry.check_method(value, option, getattr(registry, which)(), error=error, path=path, cli=True)
+
+
+def _file_label(method: str) -> str:
+    from rescue_des.police.registry import file_label
+
+    return file_label(method)
+
+
 def _prepared_from(target: Path | None):
     """A scenario file, a map folder, or None (the embedded default) → (scenario, prepared city, blocks)."""
     from rescue_des.city.load import load_city
@@ -122,7 +169,7 @@ def _prepared_from(target: Path | None):
 
         sim = Simulation(scenario, cycles=1, responders="none", prepared=prepared)
         sim.run()
-        blocks = sim.roads.block.copy()
+        blocks = sim.world.roads.block.copy()
     return scenario, prepared, blocks
 
 
@@ -149,7 +196,7 @@ def _progress_bar(total: int, enabled: bool):
 def run_cmd(
     scenario: Scenario_ = None,
     seed: Annotated[
-        int | None, typer.Option(metavar="N", help="Run seed (default: the scenario's [run] seed).")
+        int | None, typer.Option(metavar="N", parser=_whole, help="Run seed (default: the scenario's [run] seed).")
     ] = None,
     cycles: Cycles = None,
     responders: Annotated[
@@ -157,7 +204,11 @@ def run_cmd(
     ] = "all",
     police: Annotated[
         str | None,
-        typer.Option(metavar="METHOD", help="uniform | expert | belbic | prl | none (default: the scenario's)."),
+        typer.Option(
+            metavar="METHOD",
+            help=f"{_methods('offered_methods')}, or a plug-in learner: package.module:Class, "
+            "path/to/file.py:Class or an installed rescue_des.learners name (default: the scenario's).",
+        ),
     ] = None,
     coefficients: Annotated[
         Path | None,
@@ -178,12 +229,21 @@ def run_cmd(
     from rescue_des.runner import default_recording_paths, run
 
     _choice("--responders", responders, ("all", "none"))
-    _choice("--police", police, ("uniform", "expert", "belbic", "prl", "none"))
+    _police_method("--police", police, "offered_methods")
     _bounded("--cycles", cycles, 1, MAX_CYCLES)
     _bounded("--seed", seed, 0, MAX_SEED)
+    if no_record and (rerun is not None or mcap is not None):
+        named = "--rerun" if rerun is not None else "--mcap"
+        raise UsageError(f"--no-record and {named}: give one (no recording, or a recording to that file)")
     scen = scenario_at(scenario)
     run_seed = scen.run.seed if seed is None else seed
     method = police or scen.police.coefficients
+    if police is None:
+        _police_method("key police.coefficients", method, "offered_methods", scen)
+    if coefficients is not None and method == "none":
+        raise UsageError(
+            "--coefficients: police 'none' has no coefficients to load or save; give --police METHOD or drop --coefficients"
+        )
     stored = None
     if coefficients is not None:
         if coefficients.is_dir():
@@ -200,7 +260,9 @@ def run_cmd(
         check_output_file(coefficients, "--coefficients", coefficients.suffix)
     rrd_path, mcap_path = (None, None)
     if not no_record:
-        default_rrd, default_mcap = default_recording_paths(scen, run_seed, police=method, responders=responders)
+        default_rrd, default_mcap = default_recording_paths(
+            scen, run_seed, police=_file_label(method), responders=responders
+        )
         want_rrd = rerun is not None or (mcap is None and scen.recording.rerun)
         want_mcap = mcap is not None or (rerun is None and scen.recording.mcap)
         rrd_path = (rerun or default_rrd) if want_rrd else None
@@ -266,12 +328,17 @@ Force = Annotated[bool, typer.Option(help="Replace the chain already in --out (i
 def learn_cmd(
     scenario: Scenario_ = None,
     method: Annotated[
-        str, typer.Option(metavar="METHOD", help="belbic | prl (or uniform | expert to repeat a fixed α).")
+        str,
+        typer.Option(
+            metavar="METHOD",
+            help=f"{_methods('coefficient_methods')} (a fixed α repeats), or a plug-in learner: "
+            "package.module:Class, path/to/file.py:Class or an installed rescue_des.learners name.",
+        ),
     ] = ...,
     gamma: Annotated[
         float | None, typer.Option(metavar="G", help="PRL learning rate γ (default: the scenario's).")
     ] = None,
-    runs: Annotated[int, typer.Option(metavar="N", help=f"Runs in the chain, 1-{MAX_RUNS:,}.")] = 10,
+    runs: Annotated[int, typer.Option(metavar="N", parser=_whole, help=f"Runs in the chain, 1-{MAX_RUNS:,}.")] = 10,
     out: Annotated[Path, typer.Option(metavar="DIR", help="Folder for results.json, coefficients/, plots.")] = Path(
         "out/learn"
     ),
@@ -286,7 +353,7 @@ def learn_cmd(
     from rescue_des.experiment_plots import alpha_trajectory, learning_curve
     from rescue_des.experiments import ChainSpec, check_chain_folder, run_chain
 
-    _choice("--method", method, ("belbic", "prl", "uniform", "expert"))
+    _police_method("--method", method, "coefficient_methods")
     _bounded("--runs", runs, 1, MAX_RUNS)
     _bounded("--cycles", cycles, 1, MAX_CYCLES)
     if gamma is not None and not 0 < gamma <= MAX_GAMMA:
@@ -331,8 +398,10 @@ def reproduce_cmd(
             metavar="FILE", help="Scenario file or map folder (repeat for several; default: the papers' settings)."
         ),
     ] = None,
-    runs: Annotated[int | None, typer.Option(metavar="N", help="Runs per chain (belbic 10, prl 15).")] = None,
-    jobs: Annotated[int, typer.Option(metavar="N", help="Chains in parallel processes.")] = 2,
+    runs: Annotated[
+        int | None, typer.Option(metavar="N", parser=_whole, help="Runs per chain (belbic 10, prl 15).")
+    ] = None,
+    jobs: Annotated[int, typer.Option(metavar="N", parser=_whole, help="Chains in parallel processes.")] = 2,
     scheduler: Annotated[
         str | None, typer.Option(metavar="ADDRESS", help="Dask scheduler address, or 'local' for a LocalCluster.")
     ] = None,
@@ -345,7 +414,11 @@ def reproduce_cmd(
     force: Force = False,
     landscape_seeds: Annotated[
         int,
-        typer.Option(metavar="N", help="Seeds on which each learner's final α is placed in the landscape (0: skip)."),
+        typer.Option(
+            metavar="N",
+            parser=_whole,
+            help="Seeds on which each learner's final α is placed in the landscape (0: skip).",
+        ),
     ] = 10,
     map_dir: MapDirs = None,
 ) -> None:
@@ -387,12 +460,19 @@ def reproduce_cmd(
 
 @app.command("landscape")
 def landscape_cmd(
-    scenario: Scenario_ = None,
+    scenario: Annotated[
+        Path,
+        typer.Argument(
+            metavar="SCENARIO",
+            help="Scenario .toml, map folder or shipped scenario's name (virtual_city: the embedded city); "
+            "required, as a sweep is hundreds of runs.",
+        ),
+    ],
     seeds: Annotated[
-        int, typer.Option(metavar="N", help="Seeds per row, 2-1,000 (the same for every row: paired).")
+        int, typer.Option(metavar="N", parser=_whole, help="Seeds per row, 2-1,000 (the same for every row: paired).")
     ] = 10,
     seed_start: Annotated[
-        int, typer.Option(metavar="K", help="Number of the first seed; another start gives fresh seeds.")
+        int, typer.Option(metavar="K", parser=_whole, help="Number of the first seed; another start gives fresh seeds.")
     ] = 1,
     alphas: Annotated[
         Path | None,
@@ -405,7 +485,9 @@ def landscape_cmd(
         list[Path] | None,
         typer.Option(metavar="FILE", help="A coefficient store as a row (each police its own α, fixed); repeatable."),
     ] = None,
-    jobs: Annotated[int, typer.Option(metavar="N", help=f"Runs in parallel processes, 1-{MAX_JOBS}.")] = 2,
+    jobs: Annotated[
+        int, typer.Option(metavar="N", parser=_whole, help=f"Runs in parallel processes, 1-{MAX_JOBS}.")
+    ] = 2,
     scheduler: Annotated[
         str | None, typer.Option(metavar="ADDRESS", help="Dask scheduler address, or 'local' for a LocalCluster.")
     ] = None,
@@ -487,8 +569,10 @@ def view_cmd(
             "--web", help="Serve it to Rerun's web viewer on 127.0.0.1 and print the URL (no display needed)."
         ),
     ] = False,
-    port: Annotated[int, typer.Option(metavar="N", help="--web: the web viewer's HTTP port.")] = 9090,
-    grpc_port: Annotated[int, typer.Option(metavar="N", help="--web: the port the recording is streamed from.")] = 9876,
+    port: Annotated[int, typer.Option(metavar="N", parser=_whole, help="--web: the web viewer's HTTP port.")] = 9090,
+    grpc_port: Annotated[
+        int, typer.Option(metavar="N", parser=_whole, help="--web: the port the recording is streamed from.")
+    ] = 9876,
 ) -> None:
     """Open the Rerun viewer on a recording (its stored blueprint lays out map, scores, α and logs)."""
     from rescue_des.record.viewer import serve_web, view_native
@@ -677,38 +761,125 @@ def _reach_scheduler(scheduler: str | None) -> None:
     connect(scheduler).close()
 
 
-def _usage_line(exc: typer.TyperException) -> str:
+def _usage_line(exc: typer.TyperException, args: Sequence[str]) -> str:
     """typer's (vendored click's) usage error as one line: the command, what is wrong, where help is."""
     ctx = getattr(exc, "ctx", None)
-    command = getattr(ctx, "command_path", "") or "rescue-des"
+    command = getattr(ctx, "command_path", "") or _command_named(args)
     text = " ".join(exc.format_message().split())
     return f"error: {command}: {text} (see '{command} --help')"
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """The entry point; returns the exit code: 0, 2 (a mistake, one line on stderr) or 130 (Ctrl-C)."""
-    from typer._click.exceptions import NoArgsIsHelpError  # typer is pinned to the range this is tested with
+def _command_named(args: Sequence[str]) -> str:
+    """The command an argument list names, for an error that lost its context (``run --seed``
+    with no value is found by the option parser, before the command's context exists)."""
+    import typer.main
+
+    command, path = typer.main.get_command(app), ["rescue-des"]
+    for arg in args:
+        sub = getattr(command, "commands", {}).get(arg)
+        if sub is not None:
+            command, path = sub, [*path, arg]
+        elif not arg.startswith("-") and not getattr(command, "commands", None):
+            break  # an argument of the command itself
+    return " ".join(path)
+
+
+def _take_signals():
+    """SIGTERM raises ``Terminated`` while the command runs, as Ctrl-C raises KeyboardInterrupt,
+    both noted (``errors.RAISED``); a signal that is ignored stays so, and off the main thread
+    nothing changes. Returns what puts the old handlers back."""
+    import signal
+    import threading
+
+    from rescue_des.errors import RAISED, raise_interrupt, raise_terminated
+
+    RAISED.clear()
+    if threading.current_thread() is not threading.main_thread():
+        return RAISED.clear
+    previous = {}
+    for name, handler in (("SIGINT", raise_interrupt), ("SIGTERM", raise_terminated)):
+        signum = getattr(signal, name, None)
+        if signum is not None and signal.getsignal(signum) not in (signal.SIG_IGN, None):
+            previous[signum] = signal.signal(signum, handler)
+
+    def restore() -> None:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+        RAISED.clear()  # a caller in this process (a test) starts afresh
+
+    return restore
+
+
+def _pipe_closed(exc: SystemExit) -> bool:
+    """The exit with which typer and rich answer a closed pipe on stdout (``rescue-des analyze … | head``):
+    ``SystemExit(1)``, raised while the write's EPIPE is handled."""
+    import errno
+
+    cause = exc.__context__
+    return isinstance(cause, OSError) and cause.errno == errno.EPIPE
+
+
+def _closed_pipe() -> int:
+    """Quiet, as a program killed by SIGPIPE is: what is left for stdout goes nowhere, exit 141."""
+    import os
 
     try:
-        code = app(args=list(argv) if argv is not None else None, prog_name="rescue-des", standalone_mode=False)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.__stdout__.fileno())  # the interpreter's last flush then has nowhere to fail
+    except (AttributeError, OSError, ValueError):
+        pass
+    return 141
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """The entry point; returns the exit code: 0, 2 (a mistake, one line on stderr), 130 (Ctrl-C),
+    143 (SIGTERM, taken as Ctrl-C) or 141 (stdout closed, as by ``| head``)."""
+    from typer._click.exceptions import NoArgsIsHelpError  # typer is pinned to the range this is tested with
+
+    args = list(argv) if argv is not None else sys.argv[1:]
+    restore = lambda: None  # noqa: E731 - replaced once the signals are taken
+    try:
+        restore = _take_signals()
+        code = app(args=args, prog_name="rescue-des", standalone_mode=False)
     except RescueDesError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except Interrupted as exc:
-        print(f"interrupted {exc}", file=sys.stderr)
-        return 130
+        print(f"{exc.verb} {exc}", file=sys.stderr)
+        return exc.exit_code
     except NoArgsIsHelpError as exc:
         print(exc.ctx.get_help() if exc.ctx is not None else exc.format_message(), file=sys.stderr)
         return 2
     except typer.TyperException as exc:
-        print(_usage_line(exc), file=sys.stderr)
+        print(_usage_line(exc, args), file=sys.stderr)
         return exc.exit_code if exc.exit_code != 1 else 2
     except typer.Abort:
         print("error: aborted", file=sys.stderr)
         return 2
+    except STOPS as exc:  # SIGTERM anywhere, or Ctrl-C before typer had started
+        term = isinstance(exc, Terminated)
+        print(f"{'terminated (SIGTERM)' if term else 'interrupted'} {_OUTSIDE_A_RUN}", file=sys.stderr)
+        return 143 if term else 130
+    except OSError as exc:  # a write no check could foresee (a disk that filled): one line naming the file
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"error: {where}cannot read or write ({exc.strerror or exc})", file=sys.stderr)
+        return 2
+    except SystemExit as exc:
+        if _pipe_closed(exc):
+            return _closed_pipe()
+        raise
+    finally:
+        restore()
+    try:
+        sys.stdout.flush()  # here, not at exit, where a closed pipe would be a message and exit 120
+    except BrokenPipeError:
+        return _closed_pipe()
     if code == 130:  # typer turns a Ctrl-C outside a run (loading, plotting) into exit code 130
-        print("interrupted outside a run; what was finished is saved (a chain goes on with --resume)", file=sys.stderr)
+        print(f"interrupted {_OUTSIDE_A_RUN}", file=sys.stderr)
     return code or 0
+
+
+_OUTSIDE_A_RUN = "outside a run; what was finished is saved (a chain goes on with --resume)"
 
 
 if __name__ == "__main__":

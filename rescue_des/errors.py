@@ -6,8 +6,10 @@ The CLI turns any ``RescueDesError`` into one line on stderr and exit code 2, ne
 from __future__ import annotations
 
 import os
+import signal
 import stat
 from pathlib import Path
+from typing import NoReturn
 
 
 class RescueDesError(Exception):
@@ -43,8 +45,70 @@ class UsageError(RescueDesError):
 
 
 class Interrupted(Exception):
-    """A run stopped by SIGINT (Ctrl-C). The message says how far it went and what was kept, so a
-    script can tell an aborted run from a finished one (the CLI prints it and exits 130)."""
+    """A run stopped by SIGINT (Ctrl-C), or by SIGTERM where the process takes it as Ctrl-C (the
+    command line does). The message says how far it went and what was kept, so a script can tell
+    an aborted run from a finished one (the CLI prints it and exits 130, or 143 for SIGTERM)."""
+
+    def __init__(self, message: str, signum: int = signal.SIGINT) -> None:
+        # both in args: what rebuilds an exception from its args (pickling, simpy) keeps the signal
+        super().__init__(message, int(signum))
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+    @property
+    def signum(self) -> int:
+        return int(self.args[1])
+
+    @property
+    def exit_code(self) -> int:
+        """What a shell reports for a process ended by the signal: 128 + its number."""
+        return 128 + self.signum
+
+    @property
+    def verb(self) -> str:
+        return "terminated (SIGTERM)" if self.signum == SIGTERM else "interrupted"
+
+
+#: SIGTERM's number where the platform has none (Windows has no kill -TERM to send)
+SIGTERM = int(getattr(signal, "SIGTERM", 15))
+
+
+class Terminated(BaseException):
+    """SIGTERM (``kill``, ``timeout``, a container's stop) where the command line takes it as Ctrl-C:
+    raised by ``raise_terminated`` as SIGINT raises KeyboardInterrupt, and caught beside it
+    (``STOPS``). A BaseException, so no ``except Exception`` swallows it, and typer, which turns
+    KeyboardInterrupt into exit code 130, lets it through to the CLI's own message."""
+
+
+#: what a signal raises into the work: catch these together
+STOPS = (KeyboardInterrupt, Terminated)
+
+
+#: the signals the command line's handlers raised into the work. Each ends the command, so one
+#: still here when a run is about to begin was swallowed on the way (by a library's bare
+#: ``except:``, say), and the run does not begin (``runner``)
+RAISED: list[int] = []
+
+
+def raise_terminated(signum, frame) -> NoReturn:
+    """A SIGTERM handler: ``Terminated``, where the work is."""
+    RAISED.append(int(signum))
+    raise Terminated
+
+
+def raise_interrupt(signum, frame) -> NoReturn:
+    """The command line's SIGINT handler: KeyboardInterrupt, as Python's own, but noted."""
+    RAISED.append(int(signum))
+    raise KeyboardInterrupt
+
+
+def signal_of(exc: BaseException) -> int:
+    """The signal that stopped the work, from what it raised (``Interrupted``, ``Terminated``,
+    KeyboardInterrupt)."""
+    if isinstance(exc, Interrupted):
+        return exc.signum
+    return SIGTERM if isinstance(exc, Terminated) else int(signal.SIGINT)
 
 
 #: no input of ours (a scenario, a map file, a store) comes near this; a device or pipe has no size

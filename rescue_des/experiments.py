@@ -17,10 +17,10 @@ from pathlib import Path
 import numpy as np
 
 from rescue_des.atomic import write_json_atomic
-from rescue_des.errors import Interrupted, OutputError, UsageError
+from rescue_des.errors import STOPS, Interrupted, OutputError, RecordingError, UsageError, signal_of
 from rescue_des.json_input import figure_problem, is_figure, loads, shown
-from rescue_des.police.coefficients import LEARNING
 from rescue_des.police.features import N_FEATURES
+from rescue_des.police.registry import learns
 from rescue_des.scenario import Scenario
 from rescue_des.seeding import chain_seed
 
@@ -33,7 +33,7 @@ class ChainSpec:
     """One chain: what to run, how many times, and where its files go."""
 
     scenario: Scenario
-    method: str  # uniform | expert | belbic | prl
+    method: str  # uniform | expert | belbic | prl | a plug-in learner's spec (police/registry.py)
     runs: int
     out_dir: str
     gamma: float | None = None  # PRL learning rate (None: the scenario's)
@@ -107,6 +107,16 @@ def _chain_files(out: Path) -> list[Path]:
     """What a chain leaves in its folder (and what ``--force`` removes)."""
     files = [out / "results.json", *sorted(out.glob("coefficients/run-*.json"))]
     return files + sorted(out.glob("recordings/run-*.rrd")) + sorted(out.glob("recordings/run-*.mcap"))
+
+
+def _remove_unfinished(out: Path, finished: int) -> None:
+    """The files an interrupted attempt left of the runs after the last finished one: run again
+    without recording, run k would otherwise list as finished beside its old partial recording."""
+    left = [*_chain_files(out)[1:], *out.glob("recordings/run-*.rrd.compact")]
+    for path in left:
+        number = path.name.split(".")[0].removeprefix("run-")
+        if number.isdigit() and int(number) > finished:
+            path.unlink(missing_ok=True)
 
 
 _AGAIN = "; mend that key, or use --force to replace the chain"
@@ -206,7 +216,7 @@ def _chain_run(spec: ChainSpec, chain: ChainResult, k: int, coefficients, on_row
         seed=seed,
         cycles=spec.cycles,
         police=spec.method,
-        coefficients=coefficients if spec.method in LEARNING else None,
+        coefficients=coefficients if learns(spec.method) else None,
         rerun=stem.with_suffix(".rrd") if record else None,
         mcap=stem.with_suffix(".mcap") if record else None,
     )
@@ -244,41 +254,65 @@ def run_chain(spec: ChainSpec, on_row: Callable[[dict], None] | None = None) -> 
     coefficients = None
     done = check_chain_folder(spec)
     if done is not None:
-        chain.rows = [
-            r for r in done["rows"] if _coefficient_file(out, r["run"]).exists() or spec.method not in LEARNING
-        ]
-        if chain.rows and spec.method in LEARNING:
+        chain.rows = [r for r in done["rows"] if _coefficient_file(out, r["run"]).exists() or not learns(spec.method)]
+        if chain.rows and learns(spec.method):
             coefficients = load_coefficients(_coefficient_file(out, chain.rows[-1]["run"]))
         for row in chain.rows:
             if on_row:
                 on_row({**row, "resumed": True})
+    _remove_unfinished(out, len(chain.rows))
     for k in range(len(chain.rows) + 1, spec.runs + 1):
         try:
             coefficients = _chain_run(spec, chain, k, coefficients, on_row)
-        except (Interrupted, KeyboardInterrupt) as exc:
+        except (Interrupted, *STOPS) as exc:
             where = str(exc) if isinstance(exc, Interrupted) else "between two runs"
-            kept = {1: f"no run of {out} was finished", 2: f"run 1 is saved in {out}"}.get(
-                k, f"runs 1-{k - 1} are saved in {out}"
-            )
             raise Interrupted(
-                f"{where} (run {k} of {spec.runs}); {kept}; go on with the same command and --resume"
+                f"{where} (run {k} of {spec.runs}); {_kept(out, k)}; go on with the same command and --resume",
+                signum=signal_of(exc),
+            ) from None
+        except (OutputError, RecordingError) as exc:  # a write that failed: a full disk, say
+            raise type(exc)(
+                f"{exc} (run {k} of {spec.runs}); {_kept(out, k)}; once it can be written, go on with --resume"
             ) from None
     return chain
 
 
-_STOP_ASKED: list[int] = []  # in a pool worker: Ctrl-C was seen (between runs, or during one)
+def _kept(out: Path, k: int) -> str:
+    """What a chain stopped in run k has kept."""
+    return {1: f"no run of {out} was finished", 2: f"run 1 is saved in {out}"}.get(
+        k, f"runs 1-{k - 1} are saved in {out}"
+    )
+
+
+_STOP_ASKED: list[int] = []  # in a pool worker: Ctrl-C or SIGTERM was seen (between runs, or during one)
+#: seconds a pool worker told SIGTERM lives on: time to end its run and be told to stop by the
+#: pool; a worker nobody tells (the pool's own SIGTERM to the rest when one of them died) then ends
+WORKER_SIGTERM_GRACE_S = 60
 
 
 def _note_sigint(signum, frame) -> None:
     _STOP_ASKED.append(signum)
 
 
-def _worker_init() -> None:
-    """A pool worker notes Ctrl-C instead of dying with a traceback; during a run the runner's own
-    handler stops that run at the end of a cycle (and notes it here too)."""
+def _note_sigterm(signum, frame) -> None:
     import signal
 
+    _STOP_ASKED.append(signum)
+    signal.alarm(WORKER_SIGTERM_GRACE_S)  # SIGALRM's default action ends the process
+
+
+def _worker_init() -> None:
+    """A pool worker notes Ctrl-C and SIGTERM instead of dying at once; during a run the runner's
+    own handler stops that run at the end of a cycle (and notes it here too), so its recordings
+    are closed whole, as the command line does for a run of its own."""
+    import signal
+
+    from rescue_des.errors import RAISED
+
+    RAISED.clear()  # what the parent had raised is the parent's
     signal.signal(signal.SIGINT, _note_sigint)
+    if hasattr(signal, "SIGALRM"):
+        signal.signal(signal.SIGTERM, _note_sigterm)
 
 
 def execute(specs: Sequence[ChainSpec], jobs: int = 1, scheduler: str | None = None) -> list[ChainResult]:
@@ -292,7 +326,7 @@ def execute(specs: Sequence[ChainSpec], jobs: int = 1, scheduler: str | None = N
 def _in_worker(fn: Callable, item):
     """``fn(item)`` in a pool worker, unless Ctrl-C came first: work already queued does not start."""
     if _STOP_ASKED:
-        raise Interrupted(f"before {getattr(item, 'out_dir', 'a queued task')} started")
+        raise Interrupted(f"before {getattr(item, 'out_dir', 'a queued task')} started", signum=_STOP_ASKED[0])
     return fn(item)
 
 
@@ -354,8 +388,8 @@ def run_tasks(
         futures = {pool.submit(task, item): k for k, item in enumerate(items)}
         for future in as_completed(futures):
             yield futures[future], future.result()
-    except KeyboardInterrupt:
-        # only this process was told (kill -INT): tell the workers, so that each closes its recordings
+    except STOPS as exc:
+        # only this process was told (kill -INT, kill -TERM): tell the workers, so that each closes its recordings
         workers = list((pool._processes or {}).values())
         pool.shutdown(wait=False, cancel_futures=True)
         for worker in workers:
@@ -364,7 +398,8 @@ def run_tasks(
         for worker in workers:
             worker.join(timeout=30)
         raise Interrupted(
-            "while work ran in parallel; what finished is saved; go on with the same command and --resume"
+            "while work ran in parallel; what finished is saved; go on with the same command and --resume",
+            signum=signal_of(exc),
         ) from None
     finally:  # an interrupted caller does not wait for the tasks nobody will read
         pool.shutdown(wait=True, cancel_futures=True)

@@ -635,7 +635,8 @@ def run_landscape(
     except Interrupted as exc:
         finished = len(done)
         raise Interrupted(
-            f"{exc}; {finished} of {len(cells)} runs are kept in {log}: go on with the same command and --resume"
+            f"{exc}; {finished} of {len(cells)} runs are kept in {log}: go on with the same command and --resume",
+            signum=exc.signum,
         ) from None
     finally:
         tasks.close()  # a failed write stops the work still running (a pool, a Dask client)

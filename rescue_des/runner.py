@@ -9,13 +9,24 @@ from __future__ import annotations
 import contextlib
 import signal
 import threading
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 
 from rescue_des.engine import Simulation
-from rescue_des.errors import Interrupted, OutputError
+from rescue_des.errors import (
+    RAISED,
+    SIGTERM,
+    STOPS,
+    Interrupted,
+    OutputError,
+    Terminated,
+    raise_interrupt,
+    raise_terminated,
+    signal_of,
+)
 from rescue_des.result import RunResult
 from rescue_des.scenario import Scenario
 from rescue_des.world import POLICE_FORCE
@@ -36,37 +47,60 @@ def default_recording_paths(
     return folder / f"{stem}.rrd", folder / f"{stem}.mcap"
 
 
-@contextlib.contextmanager
-def _stop_on_sigint(sim: Simulation, recordings: list[Path]) -> Iterator[None]:
-    """Ctrl-C stops the run at the end of its cycle (never in the middle of a write), so the
-    recordings are closed whole; ``Interrupted`` says where. A second Ctrl-C stops at once."""
-    if threading.current_thread() is not threading.main_thread():
-        yield  # signals reach only the main thread (e.g. a Dask worker thread): nothing to do
-        return
-    asked = []
+#: seconds within which a second signal is taken as the first one again, not as "stop at once"
+SAME_STOP_S = 1.0
 
-    def on_sigint(signum, frame) -> None:
+
+@contextlib.contextmanager
+def _stop_on_sigint(sim: Simulation, recordings: list[Path]) -> Iterator[list[int]]:
+    """Ctrl-C stops the run at the end of its cycle (never in the middle of a write), so the
+    recordings are closed whole; ``Interrupted`` says where. A second Ctrl-C stops at once
+    (one within ``SAME_STOP_S`` of the first is the same request: a terminal's Ctrl-C reaches
+    every process of the group, and a pool's parent passes it on to its workers too).
+    Yields the signals taken, for what comes after the last cycle (closing the recordings).
+
+    SIGTERM does the same where the process has a handler of its own for it (the command line's,
+    a pool worker's); where it has the default one, SIGTERM ends the process as it always does."""
+    asked: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield asked  # signals reach only the main thread (e.g. a Dask worker thread): nothing to do
+        return
+    if RAISED:  # a signal the command line raised, swallowed before it could end the command
+        raise Interrupted("before the run started; nothing was recorded", signum=RAISED[0])
+    previous: dict[int, object] = {}
+    first: list[float] = []
+
+    def on_signal(signum, frame) -> None:
         if asked:
-            raise KeyboardInterrupt
+            if time.monotonic() - first[0] < SAME_STOP_S:
+                return
+            raise Terminated if signum == SIGTERM else KeyboardInterrupt
         asked.append(signum)
-        if callable(previous) and previous is not signal.default_int_handler:
-            previous(signum, frame)  # a handler that only takes note (a pool worker's) hears of it too
+        first.append(time.monotonic())
+        before = previous.get(signum)
+        if callable(before) and before not in (signal.default_int_handler, raise_interrupt, raise_terminated):
+            before(signum, frame)  # a handler that only takes note (a pool worker's) hears of it too
 
     def tick(cycle: int, total: int) -> None:
         if asked:
             kept = ", ".join(str(p) for p in recordings)
             partial = f"recordings are partial: {kept}" if kept else "nothing was recorded"
-            raise Interrupted(f"at cycle {cycle} of {total}; {partial}")
+            raise Interrupted(f"at cycle {cycle} of {total}; {partial}", signum=asked[0])
         if progress is not None:
             progress(cycle, total)
 
     progress = sim.progress
     sim.progress = tick
-    previous = signal.signal(signal.SIGINT, on_sigint)
+    taken = [signal.SIGINT]
+    if hasattr(signal, "SIGTERM") and callable(signal.getsignal(signal.SIGTERM)):
+        taken.append(signal.SIGTERM)
+    for signum in taken:
+        previous[signum] = signal.signal(signum, on_signal)
     try:
-        yield
+        yield asked
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
         sim.progress = progress
 
 
@@ -92,8 +126,8 @@ def run(
         raise OutputError("rerun= and mcap= name the same file", path=rerun)
     try:
         sim = Simulation(scenario, seed=seed, **kwargs)
-    except KeyboardInterrupt:
-        raise Interrupted("before the run started; nothing was recorded") from None
+    except STOPS as exc:
+        raise Interrupted("before the run started; nothing was recorded", signum=signal_of(exc)) from None
     sinks = []
     if rerun is not None:
         from rescue_des.record.rerun_sink import RerunSink
@@ -111,14 +145,22 @@ def run(
 
     multi = MultiSink(sinks)
     police_humans = np.flatnonzero(sim.humans.kind == POLICE_FORCE)
-    multi.start(make_meta(sim.scenario_as_run(), sim.seed, sim.cycles), sim.prepared, sim.humans.kind, police_humans)
-    sim.bus.subscribe(multi)
-    complete = False
-    try:
-        with _stop_on_sigint(sim, paths):
+    meta = make_meta(sim.scenario_as_run(), sim.seed, sim.cycles)
+    # a signal while the recordings open or close is taken at the next cycle's end, or once they are closed
+    with _stop_on_sigint(sim, paths) as asked:
+        try:
+            multi.start(meta, sim.prepared, sim.humans.kind, police_humans)
+            sim.bus.subscribe(multi)
             result = sim.run()
-        complete = True
-    finally:
-        multi.close(complete)
+        except BaseException:
+            # every sink closed as far as it can be; the first error is the one to tell (a full disk
+            # that stopped one recording usually fails the other's end marker too)
+            with contextlib.suppress(Exception):
+                multi.close(False)
+            raise
+        multi.close(True)
+    if asked:
+        kept = ", ".join(str(p) for p in paths)
+        raise Interrupted(f"after the last cycle; the recordings are complete: {kept}", signum=asked[0])
     result.recordings = {k: str(v) for k, v in (("rrd", rerun), ("mcap", mcap)) if v is not None}
     return result

@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import hashlib
 import json
+import numbers
 import re
 import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic_core import PydanticCustomError
 
 from rescue_des.errors import ScenarioError, read_input
 
@@ -25,7 +27,7 @@ DEFAULT_NAME = "virtual_city"
 #: recordings' int64 nanosecond times (cycles × cycle_seconds) or take days, so they are errors
 MAX_CYCLES = 100_000
 MAX_CYCLE_SECONDS = 3600.0
-#: agents act one second after each cycle's physics (``AgentWorldAPI.until_next_cycle``), so a
+#: agents act one second after each cycle's physics (``AgentView.until_next_cycle``), so a
 #: cycle must be longer than that second; below two seconds the run would also overshoot its end
 MIN_CYCLE_SECONDS = 2.0
 #: expected new fires per cycle: RCRS's ignition models ask for a few; past this a run is a firestorm
@@ -35,9 +37,19 @@ MAX_SEED = 2**63 - 1
 MAX_AGENTS = 5_000
 MAX_CIVILIANS = 50_000
 
-NonNeg = Annotated[int, Field(ge=0)]
-Seed = Annotated[int, Field(ge=0, le=MAX_SEED)]
-Agents = Annotated[int, Field(ge=0, le=MAX_AGENTS)]
+
+def _whole_number(value: Any) -> Any:
+    """A count in a file is an integer, as on the command line and in the Python API: ``3.0``,
+    ``true`` or ``"3"`` is refused, not read as 3 (or 1)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise PydanticCustomError("whole_number", "expected a whole number (an integer such as 3)")
+    return value
+
+
+Whole = Annotated[int, BeforeValidator(_whole_number)]
+NonNeg = Annotated[Whole, Field(ge=0)]
+Seed = Annotated[Whole, Field(ge=0, le=MAX_SEED)]
+Agents = Annotated[Whole, Field(ge=0, le=MAX_AGENTS)]
 Prob = Annotated[float, Field(ge=0.0, le=1.0)]
 
 
@@ -49,16 +61,25 @@ class _Section(BaseModel):
 class GenerateSection(_Section):
     """Size of a generated city; used when ``format = "generated"``."""
 
-    buildings: Annotated[int, Field(ge=50, le=50_000)] = 1300
-    seed: Seed = 2006  # the city's own seed: the map stays the same across run seeds
+    buildings: Annotated[Whole, Field(ge=50, le=50_000)] = Field(1300, description="Buildings in the generated city.")
+    seed: Seed = Field(2006, description="The city's own seed: the map stays the same across run seeds.")
 
 
 class MapSection(_Section):
-    format: Literal["generated", "legacy", "gml"] = "generated"
-    path: str | None = None  # folder of a legacy or GML map, relative to the scenario file
-    generate: GenerateSection = GenerateSection()
-    use_map_blockades: bool = True  # a legacy blockades.lst replaces generated blockades
-    use_map_aftershocks: bool = True  # a GML scenario.xml's aftershocks strike at their cycles
+    format: Literal["generated", "legacy", "gml"] = Field(
+        "generated",
+        description="Where the city comes from: generated, a legacy binary map folder, or a GML map folder.",
+    )
+    path: str | None = Field(
+        None,
+        description="Folder of a legacy or GML map (required for those formats), relative to the scenario file, else searched on the map search path.",
+    )
+    generate: GenerateSection = Field(GenerateSection(), description="Size and seed of a generated city.")
+    use_map_blockades: bool = Field(
+        True,
+        description="A legacy map's blockades.lst gives the starting blockades instead of the earthquake's debris.",
+    )
+    use_map_aftershocks: bool = Field(True, description="A GML scenario.xml's aftershocks strike at their cycles.")
 
     @model_validator(mode="after")
     def _path_needed(self) -> MapSection:
@@ -75,48 +96,68 @@ class KeepSection(_Section):
     """On a map with population files (``gisini.txt``, ``scenario.xml``): keep only the first N of
     a kind, in the file's order (an experiment with fewer agents than the map lists). None keeps all."""
 
-    civilians: NonNeg | None = None
-    fire_brigades: NonNeg | None = None
-    police_forces: NonNeg | None = None
-    ambulance_teams: NonNeg | None = None
-    fire_points: NonNeg | None = None
+    civilians: NonNeg | None = Field(None, description="Civilians kept (unset: all).")
+    fire_brigades: NonNeg | None = Field(None, description="Fire brigades kept (unset: all).")
+    police_forces: NonNeg | None = Field(None, description="Police forces kept (unset: all).")
+    ambulance_teams: NonNeg | None = Field(None, description="Ambulance teams kept (unset: all).")
+    fire_points: NonNeg | None = Field(None, description="Fire points kept (unset: all).")
 
 
 class PopulationSection(_Section):
     """Who starts where when the map has no population files of its own (generated maps);
     ``keep`` thins the population a map brings."""
 
-    civilians: Annotated[int, Field(ge=0, le=MAX_CIVILIANS)] = 70
-    fire_brigades: Agents = 10
-    police_forces: Agents = 10
-    ambulance_teams: Agents = 8
-    refuges: Agents = 4
-    fire_points: Agents = 5
-    seed: Seed | None = None  # place the population with its own seed (same streets; on a map with files: anew)
-    keep: KeepSection = KeepSection()
+    civilians: Annotated[Whole, Field(ge=0, le=MAX_CIVILIANS)] = Field(
+        70, description="Civilians placed (generated maps)."
+    )
+    fire_brigades: Agents = Field(10, description="Fire brigades placed (generated maps).")
+    police_forces: Agents = Field(10, description="Police forces placed (generated maps).")
+    ambulance_teams: Agents = Field(8, description="Ambulance teams placed (generated maps).")
+    refuges: Agents = Field(4, description="Refuges placed (generated maps).")
+    fire_points: Agents = Field(5, description="Buildings set on fire at the start (generated maps).")
+    seed: Seed | None = Field(
+        None,
+        description="Place the population with its own seed: the same streets, other people (on a map with files: the same numbers of each kind, placed anew).",
+    )
+    keep: KeepSection = Field(
+        KeepSection(), description="On a map with population files: keep only the first N of a kind."
+    )
 
 
 class RunSection(_Section):
-    seed: Seed = 1
-    cycles: Annotated[int, Field(ge=1, le=MAX_CYCLES)] = 300
-    cycle_seconds: Annotated[float, Field(ge=MIN_CYCLE_SECONDS, le=MAX_CYCLE_SECONDS)] = 60.0
-    agents_start_cycle: Annotated[int, Field(ge=0, le=MAX_CYCLES)] = 3  # RCRS kernel.agents.ignoreuntil
+    seed: Seed = Field(1, description="Run seed: the disaster, the agents' draws, the messages' fates.")
+    cycles: Annotated[Whole, Field(ge=1, le=MAX_CYCLES)] = Field(300, description="Cycles the run lasts.")
+    cycle_seconds: Annotated[float, Field(ge=MIN_CYCLE_SECONDS, le=MAX_CYCLE_SECONDS)] = Field(
+        60.0, description="Simulated seconds per cycle (agents act one second after each cycle's physics)."
+    )
+    agents_start_cycle: Annotated[Whole, Field(ge=0, le=MAX_CYCLES)] = Field(
+        3, description="Cycle at which the agents start to act (RCRS `kernel.agents.ignoreuntil`)."
+    )
 
 
 class DisasterSection(_Section):
-    intensity: Annotated[float, Field(ge=0.0, le=3.0)] = 1.0  # 0 = no earthquake
-    random_ignition_rate: Annotated[float, Field(ge=0.0, le=MAX_IGNITION_RATE)] = 0.0  # expected new fires per cycle
-    passage_width: Annotated[float, Field(gt=0.0)] = (
-        3.0  # metres a vehicle needs to pass (a road with no block always passes)
+    intensity: Annotated[float, Field(ge=0.0, le=3.0)] = Field(
+        1.0, description="Earthquake intensity: scales damage and debris; 0 = no earthquake."
+    )
+    random_ignition_rate: Annotated[float, Field(ge=0.0, le=MAX_IGNITION_RATE)] = Field(
+        0.0, description="Expected new fires per cycle, at random buildings."
+    )
+    passage_width: Annotated[float, Field(gt=0.0)] = Field(
+        3.0, description="Metres of free width a vehicle needs to pass (a road with no debris always passes)."
     )
     # "lanes": RCRS legacy traffic's rule, a road passes while one of its lanes is free (maps
     # from legacy road.bin, which records lanes; hazards.collapse.passable)
-    passage: Literal["width", "lanes"] = "width"
-    civilians_only_score: bool = False  # RCRS LegacyScoreFunction counts civilians alone
+    passage: Literal["width", "lanes"] = Field(
+        "width",
+        description="When a blocked road passes: by its free width, or while one of its lanes is free (RCRS legacy traffic; legacy maps only).",
+    )
+    civilians_only_score: bool = Field(
+        False, description="The legacy score counts civilians alone (as RCRS `LegacyScoreFunction`), not all humans."
+    )
     # false: the earthquake and aftershocks break buildings but lay no debris on the roads (the
     # same draws are made, so the runs stay paired with the others): every road passes, which
     # bounds what any clearing order could win (the landscape's "no debris" row)
-    debris: bool = True
+    debris: bool = Field(True, description="False: buildings break but no debris falls on the roads.")
 
 
 class FireSection(_Section):
@@ -124,7 +165,10 @@ class FireSection(_Section):
 
     # share of a building's energy lost to the air per cycle; unset: calibrated for the map's kind
     # (hazards/fire.py: 0.075 on maps from files, 0.07 on generated cities)
-    air_loss: Annotated[float, Field(gt=0.0, lt=1.0)] | None = None
+    air_loss: Annotated[float, Field(gt=0.0, lt=1.0)] | None = Field(
+        None,
+        description="Share of a building's energy lost to the air per cycle (unset: 0.075 on maps from files, 0.07 on generated cities).",
+    )
 
 
 class FireBrigadesSection(_Section):
@@ -133,32 +177,42 @@ class FireBrigadesSection(_Section):
     stage first: heating before burning before inferno, nearest among those; each stage counts
     as ``least_fiery_stage_m`` metres farther), or "dangerous" (most fuel, weighted by nearness)."""
 
-    target: Literal["nearest", "least_fiery", "dangerous"] = "nearest"
-    least_fiery_stage_m: Annotated[float, Field(ge=0)] = 400.0
+    target: Literal["nearest", "least_fiery", "dangerous"] = Field(
+        "nearest", description="Which known fire a brigade goes to: nearest, least fiery stage first, or most fuel."
+    )
+    least_fiery_stage_m: Annotated[float, Field(ge=0)] = Field(
+        400.0, description="least_fiery: metres each fire stage counts as farther."
+    )
 
 
 class VoiceSection(_Section):
-    range_m: Annotated[float, Field(gt=0)] = 30.0
-    messages_per_cycle: NonNeg = 1
-    message_bytes: Annotated[int, Field(gt=0)] = 256
-    dropout: Prob = 0.1
-    delay_cycles: Annotated[float, Field(gt=0)] = 1.0
+    range_m: Annotated[float, Field(gt=0)] = Field(30.0, description="Metres a shout carries.")
+    messages_per_cycle: NonNeg = Field(1, description="Voice messages each agent may send per cycle.")
+    message_bytes: Annotated[Whole, Field(gt=0)] = Field(256, description="Largest voice message; longer ones are cut.")
+    dropout: Prob = Field(0.1, description="Chance that a listener in range misses a message.")
+    delay_cycles: Annotated[float, Field(gt=0)] = Field(1.0, description="Cycles until a message arrives.")
 
 
 class RadioSection(_Section):
-    budget_bytes: NonNeg = 4000
-    failure: Prob = 0.0
-    dropout: Prob = 0.0
-    delay_cycles: Annotated[float, Field(gt=0)] = 1.0
+    budget_bytes: NonNeg = Field(
+        4000, description="Radio bytes all agents share per cycle; past it a message is refused."
+    )
+    failure: Prob = Field(0.0, description="Chance that a radio message is lost as it is sent.")
+    dropout: Prob = Field(0.0, description="Chance that a receiver misses a radio message.")
+    delay_cycles: Annotated[float, Field(gt=0)] = Field(1.0, description="Cycles until a message arrives.")
 
 
 class PerceptionSection(_Section):
-    """What an agent sees from where it stands (SPEC §6)."""
+    """What an agent sees from where it stands (docs/model.md, Agents)."""
 
-    range_m: Annotated[float, Field(gt=0)] = 30.0  # roads, buildings, people: RCRS line of sight
+    range_m: Annotated[float, Field(gt=0)] = Field(
+        30.0, description="Metres within which an agent sees roads, buildings and people (RCRS line of sight)."
+    )
     # a fire shows from this far per cycle since it started (smoke rises): RCRS legacy perception
     # ``perception.standard.far-fire-distance`` (10000 mm); 0 = fires are seen only within range_m
-    far_fire_m_per_cycle: Annotated[float, Field(ge=0)] = 10.0
+    far_fire_m_per_cycle: Annotated[float, Field(ge=0)] = Field(
+        10.0, description="A fire shows from this many metres farther per cycle it burns; 0: only within range_m."
+    )
 
 
 class MovementSection(_Section):
@@ -167,36 +221,68 @@ class MovementSection(_Section):
     The defaults are RCRS's traffic3 simulator (today's kernel): rescue agents 0.7 m/s, civilians
     0.2 m/s, so 40 and 12 m per minute. The papers' 2006 kernel ran the legacy (Morimoto) traffic
     simulator, whose cars drove at most 20 km/h (333 m per minute) and civilians walked 3 km/h
-    (50 m): see the README's calibration notes for what that does to the papers' map."""
+    (50 m): see docs/calibration.md for what that does to the papers' map."""
 
-    agent_m_per_min: Annotated[float, Field(gt=0, le=100_000)] = 40.0
-    civilian_m_per_min: Annotated[float, Field(gt=0, le=100_000)] = 12.0
+    agent_m_per_min: Annotated[float, Field(gt=0, le=100_000)] = Field(
+        40.0, description="Rescue agents' speed along the roads, metres per minute."
+    )
+    civilian_m_per_min: Annotated[float, Field(gt=0, le=100_000)] = Field(
+        12.0, description="Civilians' walking speed, metres per minute."
+    )
 
 
 class CommsSection(_Section):
-    voice: VoiceSection = VoiceSection()
-    radio: RadioSection = RadioSection()
+    voice: VoiceSection = Field(VoiceSection(), description="Shouts: heard by agents near the speaker.")
+    radio: RadioSection = Field(RadioSection(), description="Radio: heard by every agent, on a shared byte budget.")
+
+
+def _police_method_schema(schema: dict) -> None:
+    from rescue_des.police.registry import method_schema
+
+    schema.update(method_schema())
 
 
 class PoliceSection(_Section):
-    coefficients: Literal["uniform", "expert", "belbic", "prl", "none"] = "uniform"
-    free_police: NonNeg = 2
+    coefficients: str = Field(
+        "uniform",
+        description="The police's α: fixed (uniform, expert), learnt (belbic, prl), none (they stand still), "
+        "or a plug-in learner: package.module:Class, path/to/file.py:Class (relative to the current folder) "
+        "or an installed rescue_des.learners name, imported when a run starts.",
+        json_schema_extra=_police_method_schema,
+    )
+    free_police: NonNeg = Field(2, description="Police that roam the whole map instead of a partition of their own.")
     # m² of blockade cleared per cycle per police; unset: RCRS's 10 on maps from files, the
     # generated city's calibrated 20 (hazards/collapse.py)
-    clear_rate: Annotated[float, Field(gt=0)] | None = None
-    clear_distance: Annotated[float, Field(ge=0)] = 10.0  # m: a police clears the roads of its target this close to it
-    policy: Literal["greedy", "epsilon_greedy"] = "greedy"
-    epsilon: Prob = 0.1
-    gamma: Annotated[float, Field(gt=0)] = 0.05  # PRL learning rate
+    clear_rate: Annotated[float, Field(gt=0)] | None = Field(
+        None,
+        description="m² of blockade a police clears per cycle (unset: 10 on maps from files, 20 on generated cities).",
+    )
+    clear_distance: Annotated[float, Field(ge=0)] = Field(
+        10.0, description="Metres within which a police clears the roads of its target path."
+    )
+    policy: Literal["greedy", "epsilon_greedy"] = Field(
+        "greedy", description="Choose the path of highest value, or (epsilon_greedy) now and then one at random."
+    )
+    epsilon: Prob = Field(0.1, description="epsilon_greedy: chance of a random path.")
+    gamma: Annotated[float, Field(gt=0)] = Field(0.05, description="PRL learning rate γ.")
     # what the police decide on: their belief (what they saw and were told), or the world's true
     # state ("truth": the landscape's clairvoyant reference row, what knowing everything is worth)
-    knowledge: Literal["belief", "truth"] = "belief"
+    knowledge: Literal["belief", "truth"] = Field(
+        "belief", description="What the police decide on: what they saw and were told, or the world's true state."
+    )
+
+    @field_validator("coefficients")
+    @classmethod
+    def _police_method(cls, value: str) -> str:
+        from rescue_des.police.registry import check_scenario_method  # the one list of police methods
+
+        return check_scenario_method(value)
 
 
 class RecordingSection(_Section):
-    rerun: bool = True
-    mcap: bool = True
-    directory: str = "recordings"
+    rerun: bool = Field(True, description="Write a Rerun recording (.rrd).")
+    mcap: bool = Field(True, description="Write an MCAP recording (.mcap).")
+    directory: str = Field("recordings", description="Folder of the recordings, relative to the current folder.")
 
 
 ScriptAction = Literal["ignite", "aftershock", "block", "channel_down", "channel_up", "set"]
@@ -205,18 +291,26 @@ ScriptAction = Literal["ignite", "aftershock", "block", "channel_down", "channel
 class ScriptEntry(_Section):
     """One timed action of a scripted scenario; give ``cycle`` or ``at`` (simulated seconds)."""
 
-    action: ScriptAction
-    cycle: NonNeg | None = None
-    at: Annotated[float, Field(ge=0)] | None = None
-    buildings: list[NonNeg] = []  # ignite: building indices
-    roads: list[NonNeg] = []  # block: road indices
-    width: Annotated[float, Field(ge=0)] | None = None  # block: block width (m); default the road width
-    intensity: Annotated[float, Field(ge=0, le=3)] | None = None  # aftershock
-    center: tuple[float, float] | None = None  # aftershock area centre (m); default the map centre
-    radius: Annotated[float, Field(gt=0)] | None = None  # aftershock area radius (m); default whole map
-    channel: Literal["voice", "radio"] | None = None
-    key: str | None = None  # set: dotted scenario key, e.g. "police.clear_rate"
-    value: float | int | bool | str | None = None
+    action: ScriptAction = Field(description="What happens.")
+    cycle: NonNeg | None = Field(None, description="The cycle it happens at (or give at).")
+    at: Annotated[float, Field(ge=0)] | None = Field(
+        None, description="The simulated second it happens at (or give cycle)."
+    )
+    buildings: list[NonNeg] = Field([], description="ignite: building indices.")
+    roads: list[NonNeg] = Field([], description="block: road indices.")
+    width: Annotated[float, Field(ge=0)] | None = Field(
+        None, description="block: block width in metres (unset: the road's width)."
+    )
+    intensity: Annotated[float, Field(ge=0, le=3)] | None = Field(None, description="aftershock: its intensity.")
+    center: tuple[float, float] | None = Field(
+        None, description="aftershock: centre of its area, metres (unset: the map's centre)."
+    )
+    radius: Annotated[float, Field(gt=0)] | None = Field(
+        None, description="aftershock: radius of its area, metres (unset: the whole map)."
+    )
+    channel: Literal["voice", "radio"] | None = Field(None, description="channel_down, channel_up: which channel.")
+    key: str | None = Field(None, description="set: the dotted scenario key, e.g. police.clear_rate.")
+    value: float | int | bool | str | None = Field(None, description="set: its new value.")
 
     @model_validator(mode="after")
     def _consistent(self) -> ScriptEntry:
@@ -264,20 +358,26 @@ KEYS_ADDED_SINCE_HASHES: dict[tuple[str, str], object] = {
 
 class Scenario(_Section):
     # names recordings (recordings/NAME-SEED-POLICE.rrd): one file name, no folders
-    name: Annotated[str, Field(min_length=1, max_length=200)] = DEFAULT_NAME
-    description: str = ""
-    map: MapSection = MapSection()
-    population: PopulationSection = PopulationSection()
-    run: RunSection = RunSection()
-    disaster: DisasterSection = DisasterSection()
-    fire: FireSection = FireSection()
-    fire_brigades: FireBrigadesSection = FireBrigadesSection()
-    perception: PerceptionSection = PerceptionSection()
-    movement: MovementSection = MovementSection()
-    comms: CommsSection = CommsSection()
-    police: PoliceSection = PoliceSection()
-    recording: RecordingSection = RecordingSection()
-    script: list[ScriptEntry] = []
+    name: Annotated[str, Field(min_length=1, max_length=200)] = Field(
+        DEFAULT_NAME, description="Names the recordings: one file name, no folders (default: the file's name)."
+    )
+    description: str = Field("", description="Free text about the scenario.")
+    map: MapSection = Field(MapSection(), description="The city the run takes place in.")
+    population: PopulationSection = Field(PopulationSection(), description="Who starts where.")
+    run: RunSection = Field(RunSection(), description="Seed and length of a run.")
+    disaster: DisasterSection = Field(
+        DisasterSection(), description="The earthquake, its debris, fires, and the score."
+    )
+    fire: FireSection = Field(FireSection(), description="The fire model.")
+    fire_brigades: FireBrigadesSection = Field(FireBrigadesSection(), description="How fire brigades pick a fire.")
+    perception: PerceptionSection = Field(PerceptionSection(), description="What an agent sees from where it stands.")
+    movement: MovementSection = Field(MovementSection(), description="How fast people move along the roads.")
+    comms: CommsSection = Field(CommsSection(), description="The two channels agents talk on.")
+    police: PoliceSection = Field(PoliceSection(), description="How the police choose and clear paths.")
+    recording: RecordingSection = Field(RecordingSection(), description="Which recordings a run writes, and where.")
+    script: list[ScriptEntry] = Field(
+        [], description="Timed actions: fires, aftershocks, blocked roads, channels down, changed settings."
+    )
     # where the file was; map paths resolve against it (not part of the schema)
     base_dir: str = Field(default=".", exclude=True)
     # the file itself, so that errors about its map name it and the key (not part of the schema)

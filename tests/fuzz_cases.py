@@ -8,6 +8,10 @@ would. ``outcome`` runs a case under a time bound and names what happened:
 - ``error``: one ``RescueDesError`` line, as the CLI prints it (exit 2);
 - ``traceback``: any other exception, or an error message of more than one line;
 - ``hang``: past the time bound.
+
+Two kinds run the command line itself (``Kind.process``): on a disk of a drawn size (a tmpfs as
+root, else a file-size limit) and under SIGINT or SIGTERM at a drawn moment; their "input" is
+the drawn settings, and their outcome is read from the exit code and stderr.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from rescue_des.errors import RescueDesError
 
 REPO = Path(__file__).resolve().parents[1]
 TIME_BOUND_S = 20.0
+PROCESS_TIME_BOUND_S = 180.0  # a case of a kind that starts the command line (``Kind.process``)
 
 # ---- mutations ------------------------------------------------------------------------------------
 
@@ -216,8 +221,8 @@ def _tiny_gml(folder: Path) -> Path:
 def _tiny_mcap(folder: Path) -> Path:
     from rescue_des.city.prepared import prepare_city
     from rescue_des.record.mcap_sink import McapSink
-    from rescue_des.record.synthetic import human_kinds, synthetic_events, synthetic_meta
     from tests.conftest import make_tiny_city
+    from tests.synthetic import human_kinds, synthetic_events, synthetic_meta
 
     prepared = prepare_city(make_tiny_city(), free_police=1, seed=0)
     kind = human_kinds(prepared)
@@ -273,6 +278,228 @@ class Kind:
     target: str  # the file mutated, relative to the folder
     mutators: tuple[Mutator, ...]
     load: Callable[[Path], None]
+    process: bool = False  # a case starts the command line (seconds each, not milliseconds)
+
+
+# ---- the command line under a disk that fills, and under a signal --------------------------------
+#
+# A case of these kinds is a JSON file of drawn settings (the "mutation" draws them); the loader
+# runs ``python -m rescue_des`` with them and says what came of it: success, one line and the exit
+# code that goes with it (an ``error``), or anything else (a ``traceback``).
+
+
+class Disk:
+    """A folder that holds only ``kib`` KiB: a tmpfs where this process may mount one (as root,
+    in CI), else the folder as it is and a file-size limit for the processes that write in it
+    (RLIMIT_FSIZE: a write past it fails with EFBIG, Python ignoring SIGXFSZ)."""
+
+    _can_mount: bool | None = None
+
+    def __init__(self, folder: Path, kib: int) -> None:
+        self.folder, self.kib = folder, kib
+        self.mounted = False
+
+    @classmethod
+    def can_mount(cls) -> bool:
+        if cls._can_mount is None:
+            import os
+            import tempfile
+
+            cls._can_mount = False
+            if hasattr(os, "geteuid") and os.geteuid() == 0 and shutil.which("mount"):
+                with tempfile.TemporaryDirectory() as tmp:
+                    if _mount(Path(tmp), 64):
+                        cls._can_mount = _umount(Path(tmp))
+        return cls._can_mount
+
+    def __enter__(self) -> Disk:
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.mounted = self.can_mount() and _mount(self.folder, self.kib)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.mounted:
+            _umount(self.folder)
+
+    def preexec(self) -> Callable[[], None] | None:
+        if self.mounted:
+            return None
+        import resource
+
+        limit = self.kib * 1024
+        return lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+
+def _mount(folder: Path, kib: int) -> bool:
+    import subprocess
+
+    cmd = ["mount", "-t", "tmpfs", "-o", f"size={kib}k", "tmpfs", str(folder)]
+    return subprocess.run(cmd, capture_output=True).returncode == 0
+
+
+def _umount(folder: Path) -> bool:
+    import subprocess
+
+    return subprocess.run(["umount", "-l", str(folder)], capture_output=True).returncode == 0
+
+
+def cli_process(args: list[str], cwd: Path, preexec: Callable[[], None] | None = None):
+    """``python -m rescue_des ARGS`` started in ``cwd`` (Ctrl-C heard even where we ignore it)."""
+    import subprocess
+    import sys
+
+    from tests.conftest import default_sigint
+
+    def before() -> None:
+        default_sigint()
+        if preexec is not None:
+            preexec()
+
+    return subprocess.Popen(
+        [sys.executable, "-m", "rescue_des", *args],
+        cwd=cwd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=before,
+    )
+
+
+def finish(proc, timeout: float = 120.0) -> tuple[int, str, str]:
+    """The exit code and output of ``proc``; killed if it is not done in time (or a Hang comes)."""
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    return proc.returncode, out, err
+
+
+def one_line(code: int, err: str, expected: tuple[int, ...], what: str) -> str:
+    """The one line on stderr of a process that ended with one of ``expected``; AssertionError otherwise."""
+    lines = err.strip().splitlines()
+    assert code in expected, f"{what}: exit {code}, expected one of {expected}: {err}"
+    assert len(lines) == 1 and "Traceback" not in err, f"{what}: not one line: {err}"
+    return lines[0]
+
+
+def mcap_reads(path: Path, closed: bool) -> None:
+    from rescue_des import analysis
+
+    rec = analysis.load(path)  # a partial file reads up to where it ends
+    assert not closed or rec.end is not None, f"{path}: no end record"
+
+
+def rrd_verifies(path: Path) -> None:
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, "-m", "rerun", "rrd", "verify", str(path)], capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, f"{path}: rerun rrd verify: {done.stdout}{done.stderr}"
+
+
+def rrd_reads(path: Path) -> None:
+    """Every chunk up to where the file ends reads back (no footer after a failed write)."""
+    import warnings
+
+    from rerun.chunk import RrdReader
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "RRD file has no footer"
+        for chunk in RrdReader(path).stream():
+            chunk.to_record_batch()
+
+
+DISK_COMMANDS = {
+    "run": ["run", "--rerun", "{d}/a.rrd", "--mcap", "{d}/a.mcap", "--json"],
+    "run-rrd": ["run", "--rerun", "{d}/a.rrd", "--json"],
+    "run-mcap": ["run", "--mcap", "{d}/a.mcap", "--json"],
+    "learn": ["learn", "--method", "prl", "--runs", "2", "--record", "all", "--out", "{d}/l"],
+}
+
+
+def _draw_disk(rng: random.Random, data: bytes) -> bytes:
+    case = {
+        "command": rng.choice(sorted(DISK_COMMANDS)),
+        "kib": round(8 * 2 ** rng.uniform(0, 8)),  # 8 KiB to 2 MiB: fails at the start, midway, at the end, or not
+        "cycles": rng.choice((5, 20, 60, 150)),
+    }
+    return json.dumps(case).encode()
+
+
+def disk_full(path: Path) -> None:
+    """A command writing to a disk of a drawn size: it finishes, or says in one line which file it
+    could not write (exit 2); a run's recordings read back up to where they end."""
+    case = json.loads(path.read_text())
+    with Disk(path.parent / "disk", case["kib"]) as disk:
+        d = str(disk.folder)
+        args = [a.format(d=d) for a in DISK_COMMANDS[case["command"]]] + ["--cycles", str(case["cycles"])]
+        code, _, err = finish(cli_process(args, path.parent, disk.preexec()))
+        what = f"{case} on {'a tmpfs' if disk.mounted else 'a file-size limit'}"
+        if code == 0 and not err.strip():
+            return
+        line = one_line(code, err, (2,), what)
+        assert "cannot" in line and d in line, f"{what}: {line}"
+        if case["command"].startswith("run"):
+            for name, reads in (("a.mcap", lambda p: mcap_reads(p, closed=False)), ("a.rrd", rrd_reads)):
+                if (disk.folder / name).exists() and name not in line and (disk.folder / name).stat().st_size:
+                    reads(disk.folder / name)
+        raise RescueDesError(line.removeprefix("error: "))
+
+
+#: rescue_des's own files: a traceback through one of them is ours
+PACKAGE = str(Path(__import__("rescue_des").__file__).resolve().parent) + "/"
+SIGNAL_COMMANDS = {
+    "run": ["run", "--cycles", "100000", "--rerun", "r.rrd", "--mcap", "r.mcap", "--json"],
+    "run-short": ["run", "--cycles", "40", "--rerun", "r.rrd", "--mcap", "r.mcap", "--json"],
+    "learn": ["learn", "--method", "prl", "--runs", "3", "--cycles", "40", "--record", "all", "--out", "c"],
+}
+
+
+def _draw_signal(rng: random.Random, data: bytes) -> bytes:
+    case = {
+        "command": rng.choice(sorted(SIGNAL_COMMANDS)),
+        "signal": rng.choice(("SIGINT", "SIGTERM")),
+        "delay": round(rng.uniform(0.0, 4.0), 3),
+    }
+    return json.dumps(case).encode()
+
+
+def stopped(path: Path) -> None:
+    """A command given SIGINT or SIGTERM after a drawn delay: it finished first, or it says in one
+    line how far it went (exit 130 or 143), or it was still starting Python (killed by the signal,
+    silent); whatever recording it names is closed: ``rerun rrd verify`` passes, the MCAP has its end."""
+    import time
+
+    case = json.loads(path.read_text())
+    signum = getattr(signal, case["signal"])
+    folder = path.parent
+    proc = cli_process(SIGNAL_COMMANDS[case["command"]], folder)
+    time.sleep(case["delay"])
+    proc.send_signal(signum)
+    code, _, err = finish(proc)
+    what = str(case)
+    if "Traceback" in err and PACKAGE not in err:
+        return  # the interpreter's own first milliseconds (site, .pth files), before any of our files ran
+    if code == -signum and not err.strip():  # before the signal was taken: nothing started, nothing said
+        return
+    line = "" if code == 0 and not err.strip() else one_line(code, err, (128 + signum, -signum), what)
+    for rrd in sorted(folder.rglob("*.rrd")):
+        rrd_verifies(rrd)
+    for mcap in sorted(folder.rglob("*.mcap")):
+        mcap_reads(mcap, closed=True)
+    if line:
+        assert line.startswith(("interrupted", "terminated (SIGTERM)")), f"{what}: {line}"
+        raise RescueDesError(line)  # one line saying how far it went
+
+
+def _case_file(folder: Path) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "case.json").write_text("{}")
+    return folder / "case.json"
 
 
 def _scenario_base(text: str) -> Callable[[Path], Path]:
@@ -352,6 +579,8 @@ KINDS: dict[str, Kind] = {
         Kind("scenario.xml", _folder_of(_tiny_gml), "map/scenario.xml", TEXT, _map_info),
         Kind("coefficients.json", _store_base, "alpha.json", (*TEXT, mutate_json, mutate_json, mutate_json), _store),
         Kind("recording.mcap", _tiny_mcap, "r.mcap", (truncate, truncate, flip_bits, splice), _recording),
+        Kind("disk full", _case_file, "case.json", (_draw_disk,), disk_full, process=True),
+        Kind("signal", _case_file, "case.json", (_draw_signal,), stopped, process=True),
     )
 }
 

@@ -23,6 +23,7 @@ def bench_module():
         sys.path.remove(str(BENCH))
 
 
+@pytest.mark.slow
 def test_an_inert_kind_never_acts_and_the_rest_of_the_run_goes_on(bench_module) -> None:
     bench_engine, agent_shares = bench_module
     plain = bench_engine.measure("default", "all", 40, 1, "")
@@ -35,6 +36,7 @@ def test_an_inert_kind_never_acts_and_the_rest_of_the_run_goes_on(bench_module) 
     assert plain["humans"] == no_police["humans"] == no_civilians["humans"]  # inert, not removed
 
 
+@pytest.mark.slow
 def test_taped_routing_is_the_same_run_with_every_route_read_off_the_tape(bench_module) -> None:
     bench_engine, _ = bench_module
     plain = bench_engine.measure("default", "all", 40, 1, "")
@@ -53,6 +55,7 @@ def test_interleaved_rounds_keep_each_case_s_fastest_round_and_its_largest_peak(
     assert results[("default", "none")]["cpu_s"] == 0.2 and results[("default", "all")]["cpu_s"] == 1.5
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("args", "needle"),
     [(["--rounds", "0"], "at least 1"), (["--repeat", "0"], "at least 1"), (["--rounds", "x"], "invalid int value")],

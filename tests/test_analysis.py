@@ -20,8 +20,8 @@ from rescue_des.police.features import FEATURE_NAMES
 from rescue_des.record import schemas
 from rescue_des.record.mcap_read import read_mcap_content
 from rescue_des.record.mcap_sink import McapSink
-from rescue_des.record.synthetic import human_kinds, synthetic_events, synthetic_meta
 from rescue_des.world import POLICE_FORCE
+from tests.synthetic import human_kinds, synthetic_events, synthetic_meta
 
 CYCLES = 30
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -208,6 +208,7 @@ def test_plots_are_pngs(rec, tmp_path):
         assert p.read_bytes()[:8] == PNG and p.stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_main_json_prints_one_object(recorded, tmp_path, capsys):
     path, result = recorded
     assert analysis.main(path, as_json=True, plots=tmp_path / "p") == 0
@@ -328,6 +329,7 @@ def test_message_table_says_why_delivered_and_dropped_need_not_add_up(rec, recor
 # ---- bad arguments --------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_summarize_and_plot_take_a_path_or_say_what_they_expect(rec, recorded, tmp_path):
     path = recorded[0]
     assert analysis.summarize(path) == analysis.summarize(str(path)) == analysis.summarize(rec)

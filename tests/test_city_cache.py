@@ -30,6 +30,7 @@ def no_kept_cities():
     forget_cities()
 
 
+@pytest.mark.slow
 def test_runs_on_a_kept_city_equal_runs_on_a_fresh_one():
     scen = default_scenario()
     kept = [run(scen, seed=s, cycles=CYCLES).digest for s in (1, 2, 1)]  # the second and third reuse

@@ -1,6 +1,6 @@
 """What a user sees on each mistake: one line on stderr naming the option, file or key, exit 2.
 
-Items of issue 10: command-line mistakes (1), output paths (3, 4), bounds (5), chain folders (6),
+Command-line mistakes (1), output paths (3, 4), bounds (5), chain folders (6),
 messages that say more (9) and the smaller ones (10). Every case runs in this process.
 """
 
@@ -81,7 +81,7 @@ def a_file(tmp_path) -> Path:
     ("args", "needles"),
     [
         (["run", "--mcap", "{file}/x.mcap"], ["--mcap", "is a file, expected a folder"]),
-        (["run", "--rerun", "/proc/x.rrd"], ["--rerun", "/proc", "cannot write"]),
+        (["run", "--rerun", "/proc/x.rrd"], ["--rerun", "/proc", "cannot write", "takes no new files"]),
         (["run", "--mcap", "/sys/x.mcap"], ["--mcap", "/sys", "cannot write"]),
         (["run", "--mcap", "{dir}"], ["--mcap", "is a folder, expected a .mcap file"]),
         (["run", "--rerun", "x.mcap"], ["--rerun", "ending in .rrd"]),
@@ -212,6 +212,7 @@ def test_learn_force_replaces_an_older_longer_chain(cli, tmp_path):
     assert len(json.loads((out / "results.json").read_text())["rows"]) == 2
 
 
+@pytest.mark.slow
 def test_reproduce_refuses_a_folder_of_other_chains_before_running_any(cli, tmp_path):
     args = ["reproduce", "belbic", "--runs", "2", "--cycles", "5", "--jobs", "1", "--record", "none", "--out", "b"]
     assert cli(*args).code == 0
@@ -293,6 +294,7 @@ def test_learning_plots_tick_whole_runs(tmp_path, monkeypatch):
 
 
 @pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs named pipes")
+@pytest.mark.slow
 def test_a_pipe_given_as_an_input_file_is_refused_without_hanging(tmp_path):
     """Opening a pipe nobody writes to blocked for ever; reading a device never ended."""
     os.mkfifo(tmp_path / "s.toml")
@@ -370,3 +372,78 @@ TINY_AFTERSHOCK = (
     '<?xml version="1.0" encoding="UTF-8"?>\n<scenario:scenario xmlns:scenario="urn:roborescue:map:scenario">\n'
     "  <scenario:aftershock {}/>\n</scenario:scenario>\n"
 )
+
+
+# ---- the smaller cases: a refusal, not a silent or misleading answer ------------------------------
+
+
+@pytest.mark.parametrize(
+    ("args", "needles"),
+    [
+        (["run", "--seed"], ["rescue-des run:", "--seed", "requires an argument", "'rescue-des run --help'"]),
+        (["--map-dir", ".", "map", "render", "--out"], ["rescue-des map render:", "'rescue-des map render --help'"]),
+        (["run", "--seed", "1.0"], ["rescue-des run", "--seed", "whole number", "'1.0'"]),
+        (["run", "--cycles", "2.0"], ["--cycles", "whole number"]),
+        (["learn", "--method", "prl", "--runs", "2.0"], ["--runs", "whole number"]),
+        (["landscape", "virtual_city", "--seeds", "3.5"], ["--seeds", "whole number"]),
+        (["run", "--no-record", "--rerun", "x.rrd"], ["--no-record and --rerun"]),
+        (["run", "--no-record", "--mcap", "x.mcap"], ["--no-record and --mcap"]),
+        (["run", "--police", "none", "--coefficients", "x.json"], ["--coefficients", "police 'none'"]),
+        (["landscape"], ["rescue-des landscape", "SCENARIO"]),  # not hundreds of runs on a default
+    ],
+)
+def test_the_smaller_cases_are_one_line_and_write_nothing(cli, tmp_path, args, needles):
+    assert_one_line_error(cli(*args), *needles)
+    assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("line", ["seed = 3.0", "cycles = 2.0", "seed = true", 'cycles = "3"'])
+def test_a_count_in_a_scenario_file_is_an_integer_as_on_the_command_line(cli, tmp_path, line):
+    (tmp_path / "s.toml").write_text(f"[run]\n{line}\n")
+    key = "run." + line.split()[0]
+    assert_one_line_error(cli("scenario", "check", "s.toml"), "s.toml", key, "whole number")
+
+
+def test_a_count_given_to_the_python_api_is_an_integer_too():
+    from rescue_des import run
+
+    with pytest.raises(TypeError, match="whole number"):
+        run(None, cycles=2.0)
+
+
+def test_resume_removes_what_the_unfinished_runs_left(cli, tmp_path):
+    """Run 3 was cut short with its recordings open; resumed with ``--record none`` it must not
+    finish beside its old partial recording (results.json would list it as done)."""
+    from rescue_des.police.coefficients import load_coefficients
+
+    base = ["learn", "--method", "prl", "--cycles", "5", "--record", "none", "--out", "c"]
+    assert cli(*base, "--runs", "2").code == 0
+    chain = tmp_path / "c"
+    (chain / "recordings").mkdir()
+    kept = chain / "recordings" / "run-002.mcap"
+    stale = [chain / "recordings" / f"run-003.{suffix}" for suffix in ("rrd", "mcap", "rrd.compact")]
+    for path in [kept, *stale, chain / "coefficients" / "run-003.json"]:
+        path.write_bytes(b"left by an interrupted run")
+    res = cli(*base, "--runs", "3", "--resume")
+    assert res.code == 0, res.err
+    assert kept.exists() and not any(p.exists() for p in stale)
+    load_coefficients(chain / "coefficients" / "run-003.json")  # the finished run's own store
+    assert [r["run"] for r in json.loads((chain / "results.json").read_text())["rows"]] == [1, 2, 3]
+
+
+@pytest.mark.parametrize("command", [["scenario", "schema"], ["--version"], ["analyze", "{mcap}"]])
+def test_a_closed_stdout_ends_quietly(tmp_path, command):
+    """``rescue-des analyze … | head``: no message, exit 141 as for a program that SIGPIPE ended."""
+    mcap = tmp_path / "r.mcap"
+    if "{mcap}" in command:
+        from tests.conftest import run_cli
+
+        assert run_cli("run", "--cycles", "5", "--mcap", mcap, "--json").code == 0
+    args = [a.format(mcap=mcap) for a in command]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "rescue_des", *args], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    proc.stdout.close()  # the reader is gone before the first write
+    err = proc.stderr.read()
+    proc.wait(timeout=120)
+    assert proc.returncode == 141 and not err, err

@@ -50,6 +50,7 @@ def test_learn_writes_its_files(cli, tmp_path):
     assert (out / "recordings" / "run-002.mcap").exists() and not (out / "recordings" / "run-001.mcap").exists()
 
 
+@pytest.mark.slow
 def test_reproduce_belbic_small(cli, tmp_path):
     proc = cli(
         "reproduce",
@@ -74,6 +75,7 @@ def test_reproduce_belbic_small(cli, tmp_path):
     assert len(data["rows"]) == len(data["uniform_rows"]) == 2
 
 
+@pytest.mark.slow
 def test_reproduce_force_makes_the_placement_anew_and_resume_keeps_it(cli, tmp_path):
     """``--force`` replaces the chains and so the runs that place their α; ``--resume`` keeps
     them (the placement always resumed, so a forced reproduce after a model change mixed the new

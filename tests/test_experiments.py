@@ -19,6 +19,7 @@ def scenario():
     return load_scenario(None)
 
 
+@pytest.mark.slow
 def test_chain_carries_coefficients_over(scenario, tmp_path):
     from rescue_des.runner import run
 
@@ -55,6 +56,7 @@ def test_resume_refuses_another_chain(scenario, tmp_path):
         run_chain(ChainSpec(scenario, "belbic", 2, str(tmp_path), record="none", cycles=CYCLES, resume=True))
 
 
+@pytest.mark.slow
 def test_process_pool_and_dask_give_identical_results(scenario, tmp_path):
     def specs(root):
         return [

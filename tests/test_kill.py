@@ -101,6 +101,7 @@ def uninterrupted_prl(tmp_path_factory) -> list[str]:
     return [r["digest"] for r in run_chain(ChainSpec(load_scenario(None), "prl", 6, str(out), cycles=60)).rows]
 
 
+@pytest.mark.slow
 def test_killed_learn_leaves_old_or_new_files_and_resume_finishes_the_chain(tmp_path, uninterrupted_prl):
     delay = moment("learn", 0.0, 1.5)
     proc = cli_process(*LEARN, cwd=tmp_path)
@@ -134,6 +135,7 @@ def uninterrupted_belbic(tmp_path_factory) -> dict[str, list[str]]:
     }
 
 
+@pytest.mark.slow
 def test_killed_reproduce_with_two_jobs_resumes_to_the_same_tables(tmp_path, uninterrupted_belbic):
     delay = moment("reproduce", 0.0, 1.5)
     proc = cli_process(*REPRODUCE, cwd=tmp_path)

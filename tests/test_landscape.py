@@ -52,6 +52,7 @@ def test_paired_interval_by_hand():
     assert 0 < p < 0.01
 
 
+@pytest.mark.slow
 def test_same_seeds_same_table(tmp_path):
     scen = small()
     rows = [Row("self ×5", "fixed", (5.0, 1, 1, 1, 1, 1, 1, 1))]
@@ -76,6 +77,7 @@ def test_same_seeds_same_table(tmp_path):
     assert len(digests) == 14 and len(set(digests)) == 14  # every run its own: rows and seeds differ
 
 
+@pytest.mark.slow
 def test_each_row_says_how_many_of_uniforms_choices_its_alpha_would_change(tmp_path):
     """Uniform's decisions are logged with its runs and every row with an α is scored on them:
     α = 1 itself (a row named otherwise) changes none, a row of its own α some share, the
@@ -119,6 +121,7 @@ def test_each_row_says_how_many_of_uniforms_choices_its_alpha_would_change(tmp_p
     assert all(r["choices_changed"] is None for r in again["rows"])
 
 
+@pytest.mark.slow
 def test_resume_runs_only_what_is_missing_and_a_used_folder_is_kept(tmp_path):
     scen = small()
     rows = [Row("fire ×5", "fixed", (1, 1, 5.0, 1, 1, 1, 1, 1))]
@@ -140,6 +143,7 @@ def test_resume_runs_only_what_is_missing_and_a_used_folder_is_kept(tmp_path):
     assert not log.exists()
 
 
+@pytest.mark.slow
 def test_resume_runs_anew_what_an_edited_scenario_of_the_same_name_changes(tmp_path):
     scen = small()
     rows: list[Row] = []
@@ -192,7 +196,7 @@ def test_bad_alpha_files_get_one_line(cli, tmp_path, content, needles):
     with pytest.raises(RescueDesError):
         read_alpha_file(path)
     assert_one_line_error(
-        cli("landscape", "--alphas", path, "--seeds", "2", "--out", tmp_path / "o"), str(path), *needles
+        cli("landscape", "virtual_city", "--alphas", path, "--seeds", "2", "--out", tmp_path / "o"), str(path), *needles
     )
 
 
@@ -221,7 +225,7 @@ def test_rows_are_named_apart(tmp_path):
 
 def test_a_store_given_twice_gets_one_line(cli, tmp_path):
     store = save_coefficients(tmp_path / "s.json", {"method": "prl", "police": {"0": {"alpha": [2.0] * 8}}})
-    res = cli("landscape", "--store", store, "--store", store, "--seeds", "2", "--out", tmp_path / "o")
+    res = cli("landscape", "virtual_city", "--store", store, "--store", store, "--seeds", "2", "--out", tmp_path / "o")
     assert_one_line_error(res, "given twice")
     assert not (tmp_path / "o" / "landscape.json").exists()
 
@@ -229,13 +233,18 @@ def test_a_store_given_twice_gets_one_line(cli, tmp_path):
 def test_bad_stores_and_options_get_one_line(cli, tmp_path):
     store = tmp_path / "s.json"
     store.write_text(json.dumps({"format": "rescue_des.coefficients", "version": 1, "method": "prl", "police": []}))
-    assert_one_line_error(cli("landscape", "--store", store, "--out", tmp_path / "o"), str(store), "police")
-    assert_one_line_error(cli("landscape", "--seeds", "1"), "--seeds", "2")
-    assert_one_line_error(cli("landscape", "--jobs", "0"), "--jobs")
-    assert_one_line_error(cli("landscape", "--resume", "--force"), "--resume and --force")
-    assert_one_line_error(cli("landscape", "--alphas", tmp_path / "missing.json"), "missing.json", "not found")
+    assert_one_line_error(
+        cli("landscape", "virtual_city", "--store", store, "--out", tmp_path / "o"), str(store), "police"
+    )
+    assert_one_line_error(cli("landscape", "virtual_city", "--seeds", "1"), "--seeds", "2")
+    assert_one_line_error(cli("landscape", "virtual_city", "--jobs", "0"), "--jobs")
+    assert_one_line_error(cli("landscape", "virtual_city", "--resume", "--force"), "--resume and --force")
+    assert_one_line_error(
+        cli("landscape", "virtual_city", "--alphas", tmp_path / "missing.json"), "missing.json", "not found"
+    )
 
 
+@pytest.mark.slow
 def test_the_command_writes_its_table(cli, tmp_path):
     path = tmp_path / "alphas.json"
     path.write_text(json.dumps([{"name": "requests ×5", "alpha": [1, 1, 1, 1, 1, 1, 1, 5]}]))
@@ -267,12 +276,13 @@ def test_no_debris_row_meets_the_same_disaster_with_every_road_open():
         sim.run()
         runs[name] = sim
     with_debris, without = runs["with"], runs["without"]
-    assert with_debris.blocked_start > 0 and without.blocked_start == 0
-    assert without.roads.passable().all()
-    assert np.array_equal(with_debris.brokenness, without.brokenness)
-    assert np.array_equal(with_debris.damage.collapse > 0, without.damage.collapse > 0)
+    assert with_debris.physics.blocked_start > 0 and without.physics.blocked_start == 0
+    assert without.world.roads.passable().all()
+    assert np.array_equal(with_debris.world.brokenness, without.world.brokenness)
+    assert np.array_equal(with_debris.world.damage.collapse > 0, without.world.damage.collapse > 0)
 
 
+@pytest.mark.slow
 def test_the_alpha_search_writes_an_alpha_file_the_landscape_reads_and_is_repeatable(tmp_path):
     """``bench/search_alpha.py`` on tiny settings: the same search seed gives the same checked α,
     the file is a valid ``--alphas`` input, and a bad argument is one line with exit 2."""
@@ -299,6 +309,7 @@ def test_the_alpha_search_writes_an_alpha_file_the_landscape_reads_and_is_repeat
     assert bad.returncode == 2 and bad.stderr.strip().splitlines()[-1].endswith("--seeds must be at least 2, got 1")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "args, needle",
     [

@@ -22,6 +22,19 @@ ORDER_SEEDS = (6, 9)  # the 7th and 10th seed of `rescue-des landscape scenarios
 FIRE_SEED = 2  # the 3rd: the fire escapes when the police stand still
 
 
+class _Runs(dict):
+    """One reference row's runs by seed index, each run the first time a test asks for it (so the
+    fast tier, which keeps only the fire test, makes two runs of the six)."""
+
+    def __init__(self, run) -> None:
+        super().__init__()
+        self._run = run
+
+    def __missing__(self, i: int) -> dict:
+        self[i] = self._run(i)
+        return self[i]
+
+
 @pytest.fixture(scope="module")
 def outcomes() -> dict[str, dict[int, dict]]:
     if not (SAMPLE_MAPS / "vc-legacy" / "node.bin").exists():
@@ -31,13 +44,9 @@ def outcomes() -> dict[str, dict[int, dict]]:
     scen = load_scenario(REPO / "scenarios" / "vc2006.toml")
     seeds = landscape_seeds(scen, 10)
     rows = {row.name: row for row in reference_rows()}
-    wanted = {
-        "uniform": (*ORDER_SEEDS, FIRE_SEED),
-        "random order": ORDER_SEEDS,
-        "police standing still": (FIRE_SEED,),
-    }
     return {
-        name: {i: run_cell(Cell(scen, rows[name], seeds[i], None)) for i in indices} for name, indices in wanted.items()
+        name: _Runs(lambda i, row=rows[name]: run_cell(Cell(scen, row, seeds[i], None)))
+        for name in ("uniform", "random order", "police standing still")
     }
 
 
@@ -45,6 +54,7 @@ def _mean(runs: dict[int, dict], key: str, indices: tuple[int, ...]) -> float:
     return float(np.mean([runs[i][key] for i in indices]))
 
 
+@pytest.mark.slow  # four full runs on the 2006 Virtual City
 def test_random_order_scores_below_uniform(outcomes):
     uniform, shuffled = outcomes["uniform"], outcomes["random order"]
     assert _mean(shuffled, "score", ORDER_SEEDS) < _mean(uniform, "score", ORDER_SEEDS) - 5

@@ -26,8 +26,8 @@ from rescue_des.record.mcap_read import read_mcap, read_mcap_content
 from rescue_des.record.mcap_sink import McapSink
 from rescue_des.record.rerun_sink import RerunSink
 from rescue_des.record.sink import EPOCH_NS, MultiSink, RecordingSink, make_meta, recording_id
-from rescue_des.record.synthetic import human_kinds, synthetic_events, synthetic_meta
 from rescue_des.world import KIND_NAMES, POLICE_FORCE
+from tests.synthetic import human_kinds, synthetic_events, synthetic_meta
 
 CYCLES = 24
 NARRATIVE = {"Earthquake", "Aftershock", "Ignition", "ScriptFired", "HumanDied"}
@@ -391,7 +391,7 @@ from rescue_des.record.mcap_sink import McapSink
 from rescue_des.record import rerun_sink
 from rescue_des.record.rerun_sink import RerunSink
 from rescue_des.record.sink import MultiSink
-from rescue_des.record.synthetic import human_kinds, synthetic_events, synthetic_meta
+from synthetic import human_kinds, synthetic_events, synthetic_meta
 prepared = prepare_city(make_tiny_city(), free_police=1, seed=0)
 kind = human_kinds(prepared)
 sink = MultiSink([McapSink({mcap!r}, flush_cycles=5), RerunSink({rrd!r}, flush_seconds=0.0)])
@@ -405,6 +405,7 @@ for e in synthetic_events(prepared, cycles=1000, seed=0):
 """
 
 
+@pytest.mark.slow
 def test_killed_run_leaves_readable_files(tmp_path):
     """SIGKILL mid-run: the MCAP reads back to its last flushed chunk, the .rrd to its last flush."""
     import signal

@@ -27,7 +27,21 @@ ALPHAS = [{"name": "a", "alpha": [1, 1, 1, 1, 1, 1, 1, 2]}]
 
 
 def landscape_args(alphas: Path, out: Path, *more) -> list:
-    return ["landscape", "--seeds", "2", "--cycles", CYCLES, "--alphas", alphas, "--jobs", "1", "--out", out, *more]
+    return [
+        "landscape",
+        "virtual_city",
+        "--seeds",
+        "2",
+        "--cycles",
+        CYCLES,
+        "--alphas",
+        alphas,
+        "--jobs",
+        "1",
+        "--out",
+        out,
+        *more,
+    ]
 
 
 @pytest.fixture(scope="module")
@@ -162,7 +176,7 @@ def test_extreme_alpha_files_get_one_line(tmp_path, content, needles):
     path.write_text(content)
     with pytest.raises(RescueDesError):
         read_alpha_file(path)
-    res = run_cli("landscape", "--alphas", path, "--seeds", "2", "--out", tmp_path / "o")
+    res = run_cli("landscape", "virtual_city", "--alphas", path, "--seeds", "2", "--out", tmp_path / "o")
     assert_one_line_error(res, str(path), *needles)
     assert not (tmp_path / "o" / "runs.jsonl").exists()
 

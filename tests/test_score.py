@@ -105,6 +105,7 @@ def test_rsl21_bounds_and_monotone_in_hp(seed, n):
     assert rsl21_score(alive, better) >= score - 1e-12
 
 
+@pytest.mark.slow
 def test_building_area_saved_is_the_same_whatever_the_blas_threads():
     """A long sum must not depend on the machine's cores: OpenBLAS's dot splits it over its
     threads, which changed its last bits (and a 20,000-building run's digest)."""

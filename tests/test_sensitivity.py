@@ -102,6 +102,7 @@ def test_a_recorded_run_is_scored_and_printed(tmp_path, capsys):
     assert "What the choices turned on" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_one_odd_decision_in_a_file_leaves_the_others_scored(tmp_path):
     """A decision whose feature is an integer beyond any float (valid JSON, valid for the schema)
     makes the loader keep the whole column as JSON text: that decision cannot be scored, every

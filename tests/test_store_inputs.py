@@ -180,11 +180,11 @@ def test_a_file_over_the_size_limit_is_refused_unread(tmp_path):
 
 def test_the_landscape_refuses_bad_stores_in_one_line(cli, tmp_path):
     write(tmp_path, store_text("prl", lambda e: e["alpha"].__setitem__(0, 10**400)), "p_bad.json")
-    line = assert_one_line_error(cli("landscape", "--store", "p_bad.json", "--out", "ls"), "p_bad.json")
+    line = assert_one_line_error(cli("landscape", "virtual_city", "--store", "p_bad.json", "--out", "ls"), "p_bad.json")
     assert "key 'police.0.alpha[0]'" in line
     with (tmp_path / "big.json").open("wb") as f:
         f.truncate(LIMIT + 1)
-    assert_one_line_error(cli("landscape", "--store", "big.json", "--out", "ls"), "big.json", "64 MiB")
+    assert_one_line_error(cli("landscape", "virtual_city", "--store", "big.json", "--out", "ls"), "big.json", "64 MiB")
     assert not (tmp_path / "ls").exists()
 
 
@@ -193,6 +193,7 @@ def _limit_memory() -> None:
     resource.setrlimit(resource.RLIMIT_AS, (3 * 2**30, 3 * 2**30))
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not os.path.exists("/dev/full"), reason="no /dev/full on this system")
 def test_a_device_as_the_store_is_refused_before_it_is_read(tmp_path):
     """The reviewer's case: co/full.json -> /dev/full was read until the run was OOM-killed."""

@@ -57,6 +57,7 @@ def test_view_without_a_display_points_to_web(cli, recording, monkeypatch):
     assert_one_line_error(cli("view", str(recording)), "no display", "--web")
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(bool(browser.MISSING), reason=browser.MISSING)
 def test_a_headless_browser_shows_the_map(recording, tmp_path):
     pytest.importorskip("selenium", reason="selenium is in the dev extra")

@@ -68,6 +68,8 @@ class McapSink:
         self.flush_cycles = flush_cycles
         self._writer: Writer | None = None
         self._file = None
+        self._failed = False
+        self._pending: list[ev.Event] = []
         self.counts: dict[str, int] = {}
 
     # ---- framing --------------------------------------------------------------------------
@@ -75,7 +77,15 @@ class McapSink:
         check_meta(meta)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self.path, "wb")  # noqa: SIM115 - lives until close()
-        w = Writer(self._file, chunk_size=self.chunk_size, compression=CompressionType.ZSTD)
+        self._failed, self._pending = False, []
+        w = self._writer = Writer(self._file, chunk_size=self.chunk_size, compression=CompressionType.ZSTD)
+        try:
+            self._start(w, meta, prepared, human_kind, police_humans)
+        except OSError:
+            self._failed = True  # close() closes the file
+            raise
+
+    def _start(self, w: Writer, meta: dict, prepared: PreparedCity, human_kind, police_humans) -> None:
         w.start(profile="", library=f"rescue_des {meta['version']}")
         self._channel: dict[str, int] = {}
         self._seq: dict[str, int] = {}
@@ -101,27 +111,29 @@ class McapSink:
                 "scenario_json": json.dumps(meta["scenario"], sort_keys=True, default=str),
             },
         )
-        self._writer = w
         self._file.flush()
         scenario = meta.get("scenario") or {}
         self._passage = float((scenario.get("disaster") or {}).get("passage_width", PASSAGE_WIDTH))
         self._road_width = np.asarray(city.road_width, float)
         self._lanes = lanes_for(str((scenario.get("disaster") or {}).get("passage", "width")), city.road_lanes)
         self._last_flush_cycle = 0
-        self._pending: list[ev.Event] = []
         self.counts = {}
 
     def close(self, complete: bool) -> None:
         if self._writer is None:
             return
-        self._write_pending()
-        self._writer.add_metadata(
-            "rescue_des.end",
-            {"complete": "true" if complete else "false", "messages": json.dumps(self.counts, sort_keys=True)},
-        )
-        self._writer.finish()
-        self._file.close()
-        self._writer = None
+        try:
+            if self._failed:  # a write failed (a full disk): writing on would tear what is there
+                return
+            self._write_pending()
+            self._writer.add_metadata(
+                "rescue_des.end",
+                {"complete": "true" if complete else "false", "messages": json.dumps(self.counts, sort_keys=True)},
+            )
+            self._writer.finish()
+        finally:
+            self._writer = None
+            self._file.close()  # also after a failed write (a full disk): what reached the file stays readable
 
     # ---- events ---------------------------------------------------------------------------
     def _write(self, topic: str, t: float, payload: dict) -> None:
@@ -135,8 +147,12 @@ class McapSink:
             raise RuntimeError("McapSink got an event before start() (or after close())")
         self._pending.append(event)
         if isinstance(event, ev.CycleState) and event.cycle - self._last_flush_cycle >= self.flush_cycles:
-            self._write_pending()
-            self._writer.flush()  # ends the chunk: a kill now loses at most flush_cycles cycles
+            try:
+                self._write_pending()
+                self._writer.flush()  # ends the chunk: a kill now loses at most flush_cycles cycles
+            except OSError:
+                self._failed = True
+                raise
             self._last_flush_cycle = event.cycle
 
     def _write_pending(self) -> None:

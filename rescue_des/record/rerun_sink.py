@@ -35,6 +35,11 @@ whole, next to the streamed file, and replaces it. So the rows stay in memory un
 per cycle that changes them a byte per building and four per road, and 17 per human each cycle
 (colours are made when sent).
 
+Rerun's file writer writes into a pipe, and a thread of ours copies it to the file (``_Drain``):
+a write that fails (a full disk) fails in Python, where the sink raises it at the next cycle,
+and the SDK never sees it (its own writer, failing, stops, and a later flush can wait for it
+for ever).
+
 Reproducible: the recording id comes from scenario and seed, the wall-clock timelines are off,
 the start time is the fixed epoch, and the closed file holds each temporal entity as one chunk
 of the whole run, however often the wall clock flushed (the batcher, which only sees the static
@@ -44,8 +49,13 @@ TUIDs, differ).
 
 from __future__ import annotations
 
+import collections
+import contextlib
 import datetime
 import os
+import struct
+import tempfile
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -236,6 +246,118 @@ def _agents(kind: int) -> Callable[[list], Any]:
     return encode
 
 
+#: an .rrd stream: a 12-byte header, then messages of a 16-byte header (kind, length: two
+#: little-endian u64) and their payload; kind 0 ends the stream (its footer follows)
+STREAM_HEADER_BYTES = 12
+MESSAGE_HEADER = struct.Struct("<QQ")
+
+
+class _Drain:
+    """A pipe for Rerun's file writer, and a thread that copies what comes through it to ``path``.
+
+    The first write that fails is kept in ``error`` (the sink raises it) and the file is cut back
+    to the end of its last whole message, so that it reads back as a recording cut short; the
+    thread reads on and drops the rest, so the writer at the other end never blocks or fails."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.error: OSError | None = None
+        self._thread: threading.Thread | None = None
+        self._seen = 0  # bytes come through the pipe
+        self._written = 0  # of them, bytes in the file
+        self._next = STREAM_HEADER_BYTES  # where the next message header starts
+        self._header = b""  # the part of it seen so far
+        self._ends: collections.deque[int] = collections.deque([STREAM_HEADER_BYTES])  # whole messages' ends
+        self._ended = False
+        self._out = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o666)
+        self._folder = tempfile.mkdtemp(prefix="rescue_des-rrd-")
+        self.pipe = os.path.join(self._folder, "pipe")
+        try:
+            os.mkfifo(self.pipe)
+            # the reading end first: the writer's open (in ``rec.save``) then returns at once
+            self._in = os.open(self.pipe, os.O_RDONLY | os.O_NONBLOCK)
+        except BaseException:
+            self._remove_pipe()
+            os.close(self._out)
+            raise
+        with contextlib.suppress(AttributeError, OSError):  # Linux: fewer, larger reads
+            import fcntl
+
+            fcntl.fcntl(self._in, fcntl.F_SETPIPE_SZ, 1 << 20)
+
+    @staticmethod
+    def available() -> bool:
+        return hasattr(os, "mkfifo")
+
+    def start(self) -> None:
+        """Once the writer has opened the pipe: copy until it closes it."""
+        self._remove_pipe()  # both ends are open: the name is no longer needed
+        os.set_blocking(self._in, True)
+        self._thread = threading.Thread(target=self._copy, name=f"rrd drain {self.path.name}", daemon=True)
+        self._thread.start()
+
+    def _remove_pipe(self) -> None:
+        with contextlib.suppress(OSError):
+            os.unlink(self.pipe)
+        with contextlib.suppress(OSError):
+            os.rmdir(self._folder)
+
+    def _copy(self) -> None:
+        while data := os.read(self._in, 1 << 20):
+            if self.error is not None:
+                continue
+            self._frame(data)
+            view = memoryview(data)
+            try:
+                while view:
+                    n = os.write(self._out, view)
+                    self._written += n
+                    view = view[n:]
+            except OSError as exc:
+                self.error = exc
+                self._cut()
+
+    def _frame(self, data: bytes) -> None:
+        """Follow the message headers in ``data``, the next bytes of the stream."""
+        start = self._seen
+        self._seen += len(data)
+        while not self._ended:
+            at = self._next + len(self._header) - start  # where in ``data`` the header goes on
+            if at >= len(data):
+                return
+            self._header += data[at : at + MESSAGE_HEADER.size - len(self._header)]
+            if len(self._header) < MESSAGE_HEADER.size:
+                return
+            kind, length = MESSAGE_HEADER.unpack(self._header)
+            self._header = b""
+            if kind == 0:
+                self._ended = True
+                return
+            self._next += MESSAGE_HEADER.size + length
+            self._ends.append(self._next)
+
+    def _cut(self) -> None:
+        """The file back to the end of its last whole message (nothing, if its header is not whole)."""
+        whole = 0
+        while self._ends and self._ends[0] <= self._written:
+            whole = self._ends.popleft()
+        with contextlib.suppress(OSError):
+            os.ftruncate(self._out, whole)
+
+    def close(self) -> None:
+        """After the writer has closed its end (``rec.disconnect``): the file complete and closed,
+        or the write error raised."""
+        if self._thread is not None:
+            self._thread.join()
+        os.close(self._in)
+        try:
+            os.close(self._out)
+        except OSError as exc:
+            self.error = self.error or exc
+        if self.error is not None:
+            raise self.error
+
+
 class RerunSink:
     def __init__(self, path: str | Path, *, blueprint: bool = True, flush_seconds: float = 5.0) -> None:
         self.path = Path(path)
@@ -274,18 +396,28 @@ class RerunSink:
         self._now = (0.0, 0)
         self._last_fieryness: np.ndarray | None = None
         self._last_block: np.ndarray | None = None
-        self.rec = self._open(self.path)
+        self.rec, self._drain = self._open(self.path)
         self._last_flush = time.monotonic()
 
-    def _open(self, path: Path) -> rr.RecordingStream:
-        """A stream saving to ``path`` with the properties, the static city and the blueprint."""
+    def _open(self, path: Path) -> tuple[rr.RecordingStream, _Drain | None]:
+        """A stream saving to ``path`` (through a ``_Drain`` where the platform has pipes) with the
+        properties, the static city and the blueprint."""
         rec = rr.RecordingStream(
             APPLICATION_ID,
             recording_id=self._recording_id,
             send_properties=False,  # the default properties carry the wall-clock start time
             batcher_config=rr.ChunkBatcherConfig(**BATCHER),
         )
-        rec.save(path)
+        drain = _Drain(path) if _Drain.available() else None
+        if drain is None:
+            rec.save(path)
+        else:
+            try:
+                rec.save(drain.pipe)
+            except BaseException:
+                drain.close()
+                raise
+            drain.start()
         rec.set_log_time_enabled(False)
         rec.set_log_tick_enabled(False)
         rec.send_recording_name(self._name)
@@ -295,7 +427,7 @@ class RerunSink:
             rec.log(entity, archetype, static=True)
         if self._blueprint is not None:
             rec.send_blueprint(self._blueprint)
-        return rec
+        return rec, drain
 
     def _static_rows(self) -> tuple[list[tuple[str, Any]], tuple[float, float, float, float]]:
         """Geometry, labels and series styles, built once (converting 1,000s of strips is the slow part)."""
@@ -383,29 +515,46 @@ class RerunSink:
         return out, (float(lo[0] - pad), float(hi[0] + pad), float(-hi[1] - pad), float(-lo[1] + pad))
 
     def close(self, complete: bool) -> None:
-        rec = self.rec
+        """The file complete with its footer, or the write that failed raised (``OSError``): then
+        the file holds what was written before it, readable as a partial recording."""
+        rec, drain = self.rec, self._drain
         if rec is None:
             return
         self.rec = None
         if not complete:
             self._add("log", _texts, *self._now, ("run stopped before its last cycle", "ERROR"))
-        if any(s.sent for s in self._series.values()):
-            # the streamed file has a chunk per entity per flush: write the whole run again, compact
-            rec.disconnect()
-            compact = self.path.with_name(self.path.name + ".compact")
-            rec = self._open(compact)
-            for s in self._series.values():
-                s.sent = 0
-            self._finish(rec, complete)
-            os.replace(compact, self.path)
-        else:
-            self._finish(rec, complete)
+        if not any(s.sent for s in self._series.values()):
+            self._finish(rec, drain, complete)
+            return
+        # the streamed file has a chunk per entity per flush: write the whole run again, compact
+        rec.disconnect()
+        if drain is not None:
+            drain.close()  # a streamed file that failed stays as it is: no copy on a full disk
+        compact = self.path.with_name(self.path.name + ".compact")
+        for s in self._series.values():
+            s.sent = 0
+        try:
+            rec, drain = self._open(compact)
+            self._finish(rec, drain, complete)
+        except BaseException:
+            compact.unlink(missing_ok=True)  # the streamed file, whole up to its last flush, is kept
+            raise
+        os.replace(compact, self.path)
 
-    def _finish(self, rec: rr.RecordingStream, complete: bool) -> None:
-        self._send_pending(rec)
-        rec.send_property("outcome", rr.AnyValues(complete=bool(complete)))
-        rec.flush()
-        rec.disconnect()  # writes the footer
+    def _finish(self, rec: rr.RecordingStream, drain: _Drain | None, complete: bool) -> None:
+        try:
+            self._send_pending(rec)
+            rec.send_property("outcome", rr.AnyValues(complete=bool(complete)))
+            rec.flush()
+        finally:
+            rec.disconnect()  # writes the footer (a stream left open would be flushed at exit)
+            if drain is not None:
+                drain.close()
+
+    def _check_written(self) -> None:
+        """The write that failed in the drain, raised in the run (the sink's caller names the file)."""
+        if self._drain is not None and self._drain.error is not None:
+            raise self._drain.error
 
     def _send_pending(self, rec: rr.RecordingStream) -> None:
         for entity, series in self._series.items():
@@ -444,6 +593,7 @@ class RerunSink:
         for k, members in enumerate(self._kind_members):
             if len(members):  # fancy indexing copies
                 self._add(f"agents/{KIND_NAMES[k]}", _AGENTS[k], t, c, (xy[members], hp[members], buried[members]))
+        self._check_written()
         if time.monotonic() - self._last_flush >= self.flush_seconds:
             self._send_pending(self.rec)
             self.rec.flush(timeout_sec=0.0)  # hand the rows to the file: a kill loses at most flush_seconds
