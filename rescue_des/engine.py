@@ -141,11 +141,11 @@ class Simulation:
     # ---- time -------------------------------------------------------------------------
     @property
     def now(self) -> float:
-        return float(self.env.now)
+        return self.clock.now
 
     @property
     def cycle(self) -> int:
-        return int(self.env.now // self.dt)
+        return self.clock.cycle
 
     @property
     def humans(self):

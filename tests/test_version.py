@@ -36,3 +36,15 @@ def test_the_changelog_has_an_entry_for_it():
 def test_the_citation_file_names_it():
     cff = (ROOT / "CITATION.cff").read_text()
     assert re.search(r"^version: (\S+)$", cff, flags=re.MULTILINE).group(1) == rescue_des.__version__
+
+
+def test_the_version_is_answered_without_loading_the_command():
+    """``--version`` loads neither the scenario model (pydantic) nor numpy nor the engine."""
+    out = subprocess.run(
+        [sys.executable, "-X", "importtime", "-m", "rescue_des", "--version"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    loaded = {line.rsplit("|", 1)[-1].strip() for line in out.stderr.splitlines() if "|" in line}
+    assert not loaded & {"pydantic", "numpy", "typer", "rescue_des.engine", "rescue_des.scenario"}
