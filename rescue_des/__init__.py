@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+TYPE_CHECKING = False  # typing.TYPE_CHECKING, without importing typing (15 ms of the command's start-up)
 
 __all__ = ["RunResult", "Scenario", "__version__", "load_scenario", "run"]
 

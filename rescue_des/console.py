@@ -19,7 +19,13 @@ def main() -> int:
         if sys.argv[1:] == ["--version"]:
             from rescue_des import __version__
 
-            print(f"rescue-des {__version__}")
+            try:
+                print(f"rescue-des {__version__}", flush=True)
+            except BrokenPipeError:  # stdout closed (``| head``): quiet, as cli.main is for any command
+                import os
+
+                os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+                return 141
             return 0
         from rescue_des.cli import main as command  # after SIGTERM is taken
     except BaseException as stop:  # Ctrl-C or SIGTERM before cli's own guard: one line too

@@ -141,10 +141,9 @@ def _entry(entry: str) -> list[str]:
 @pytest.mark.parametrize("entry", ["-m", "console script"])
 def test_a_signal_while_starting_is_one_line(tmp_path, sig, entry):
     """At any moment of start-up: one line and exit 128 + the signal's number, or, before the
-    signal is taken (the interpreter not yet up; SIGTERM before the console script's ``main``),
-    its default action, silent. The interpreter's own first milliseconds (site, .pth files),
-    before any file of rescue_des runs, may still answer Ctrl-C with its own traceback: that one
-    is not counted."""
+    signal is taken (the interpreter not yet up), its default action, silent. The interpreter's
+    own first milliseconds (site, .pth files), before any file of rescue_des runs, may still
+    answer Ctrl-C with its own traceback: that one is not counted."""
     said = 0
     for delay in STARTING:
         proc = subprocess.Popen(
