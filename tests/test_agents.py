@@ -556,6 +556,7 @@ def test_a_digging_team_says_again_that_it_is_rescuing() -> None:
     assert said[-1] > digs[-1] - RESCUING_EVERY
 
 
+@pytest.mark.slow
 def test_a_team_on_its_way_says_again_that_it_is_rescuing_and_a_locked_one_does_not(monkeypatch) -> None:
     """Others count a team busy for ten cycles after they last heard it; a trip to a victim often
     takes longer (21 cycles on average on the default city), so on its way a team says it again

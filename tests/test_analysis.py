@@ -201,6 +201,7 @@ def test_paths_without_the_city_come_from_decisions(rec):
 # ---- plots and output -----------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_plots_are_pngs(rec, tmp_path):
     paths = analysis.plot(rec, tmp_path / "plots")
     assert [p.name for p in paths] == ["score.png", "alpha.png", "messages.png", "decisions.png"]
@@ -517,6 +518,7 @@ def test_the_cli_prints_a_malformed_message_as_one_line(good, cli, tmp_path):
     assert_one_line_error(cli("analyze", str(path), "--json"), "/score message 0")
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not hasattr(__import__("os"), "mkfifo"), reason="needs named pipes")
 def test_a_pipe_as_a_recording_is_refused_without_hanging(tmp_path):
     """In a child process with a timeout: before the check, opening the pipe blocked for ever."""

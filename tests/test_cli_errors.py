@@ -192,6 +192,7 @@ def test_a_full_disk_while_recording_is_one_line(cli, tmp_path, suffix):
 # ---- 6. chains: other settings, stale files, --force -------------------------------------------
 
 
+@pytest.mark.slow
 def test_learn_refuses_a_resume_with_other_settings_and_a_folder_of_another_chain(cli, tmp_path):
     base = ["learn", "--method", "prl", "--runs", "2", "--cycles", "5", "--record", "none", "--out", "c"]
     assert cli(*base).code == 0
@@ -202,6 +203,7 @@ def test_learn_refuses_a_resume_with_other_settings_and_a_folder_of_another_chai
     assert cli(*base, "--resume").code == 0  # the same settings go on (here: nothing left to run)
 
 
+@pytest.mark.slow
 def test_learn_force_replaces_an_older_longer_chain(cli, tmp_path):
     long = ["learn", "--method", "prl", "--cycles", "5", "--record", "all", "--out", "c"]
     assert cli(*long, "--runs", "3").code == 0

@@ -53,6 +53,7 @@ def test_a_run_on_a_disk_that_fills_is_one_line(tmpfs, tmp_path, sinks):
                 reads(other)
 
 
+@pytest.mark.slow
 def test_learn_on_a_disk_that_fills_is_one_line(tmpfs, tmp_path):
     with tmpfs(300) as disk:
         line = _run_on(disk, ["learn", "--method", "prl", "--runs", "3", "--record", "all", "--out", "{d}/l"], tmp_path)

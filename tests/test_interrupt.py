@@ -91,6 +91,7 @@ def test_sigint_during_learn_names_resume_and_resume_finishes(tmp_path):
     assert [r["run"] for r in json.loads((tmp_path / "c" / "results.json").read_text())["rows"]] == [1, 2, 3]
 
 
+@pytest.mark.slow
 @SIGNALS
 def test_a_signal_during_reproduce_with_two_jobs_stops_the_workers(tmp_path, sig):
     args = ["reproduce", "prl", "--runs", "3", "--jobs", "2", "--record", "all", "--out", "p"]
@@ -105,6 +106,7 @@ def test_a_signal_during_reproduce_with_two_jobs_stops_the_workers(tmp_path, sig
         assert analysis.load(mcap).end is not None  # every recording was closed, finished or not
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("timeout") is None, reason="needs coreutils' timeout")
 def test_timeout_ends_a_run_as_ctrl_c_does(tmp_path):
     """``timeout`` passes the SIGTERM it is sent (as when its own time is up) to the command, and
@@ -137,6 +139,7 @@ def _entry(entry: str) -> list[str]:
     return [str(script)]
 
 
+@pytest.mark.slow
 @SIGNALS
 @pytest.mark.parametrize("entry", ["-m", "console script"])
 def test_a_signal_while_starting_is_one_line(tmp_path, sig, entry):
@@ -168,6 +171,7 @@ def test_a_signal_while_starting_is_one_line(tmp_path, sig, entry):
     assert said >= 2, "too few signals reached the command's own code to test it"
 
 
+@pytest.mark.slow
 @SIGNALS
 def test_a_signal_to_the_whole_process_group_closes_every_recording(tmp_path, sig):
     """Ctrl-C at a terminal, or ``timeout``, reaches every process of the group: each worker hears

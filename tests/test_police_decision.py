@@ -237,6 +237,7 @@ def test_a_path_the_police_opened_itself_is_its_cleared_path_when_news_says_it_i
     assert seen["own, news ended it"] > 0 and seen["own, uncredited"] == 0
 
 
+@pytest.mark.slow
 def test_a_path_the_police_found_open_is_not_its_cleared_path() -> None:
     """A police credited (and PRL paid) every path it walked to the end, even one that was open
     already or opened by others: a path counts as cleared, with its reward, only when it cleared
