@@ -25,7 +25,7 @@ SIGNALS = pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["
 SAID = {signal.SIGINT: "interrupted", signal.SIGTERM: "terminated (SIGTERM)"}
 
 
-def start(*args: str, cwd: Path) -> subprocess.Popen:
+def start(*args: str, cwd: Path, **popen) -> subprocess.Popen:
     return subprocess.Popen(
         [sys.executable, "-m", "rescue_des", *args],
         cwd=cwd,
@@ -33,6 +33,7 @@ def start(*args: str, cwd: Path) -> subprocess.Popen:
         stderr=subprocess.PIPE,
         text=True,
         preexec_fn=default_sigint,
+        **popen,
     )
 
 
@@ -178,15 +179,7 @@ def test_a_signal_to_the_whole_process_group_closes_every_recording(tmp_path, si
     it from there and again from the pool's parent, and both are the one request to stop at the
     end of the cycle."""
     args = ["reproduce", "prl", "--runs", "3", "--jobs", "2", "--record", "all", "--out", "p"]
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "rescue_des", *args],
-        cwd=tmp_path,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        preexec_fn=default_sigint,
-        start_new_session=True,
-    )
+    proc = start(*args, cwd=tmp_path, start_new_session=True)
     wait_for(lambda: any(tmp_path.glob("p/chains/*/*/recordings/run-*.mcap")), proc)
     time.sleep(0.5)
     os.killpg(proc.pid, sig)
